@@ -1,7 +1,7 @@
 """Benchmark of the virtual drives: eight axes streaming interpolated setpoints.
 
 For each setpoint rate (default 100, 250, 500 Hz) and each placement (``inproc``: drives in
-this process on python-can ``virtual``; ``xproc``: ``python -m virtual_axes`` in its own
+this process on python-can ``virtual``; ``xproc``: ``python -m dockctl.virtual_axes`` in its own
 process over ``udp_multicast`` on the interface-local group), a raw-frame master enables the
 eight drives in mode 7, pre-fills the lookahead, sends one start SYNC, streams a sine per axis
 for ``--duration-s`` and the END setpoint, with SYNC every 100 ms and the host heartbeat every
@@ -47,16 +47,15 @@ from pathlib import Path
 import can
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from protocol import objects as od
-from protocol.cia402 import OpMode
-from protocol.emcy import EmcyCode
-from protocol.frames import NmtCommand, NmtCommandSpecifier, Sync
-from protocol.pdo import ControlPdo, SetpointFlags, SetpointPdo
-from protocol.sdo import SdoRequest, SdoRequestKind
-from protocol.timing import InterpolationPeriod
-from virtual_axes.drive_set import (
+from dockctl.protocol import objects as od
+from dockctl.protocol.cia402 import OpMode
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.frames import NmtCommand, NmtCommandSpecifier, Sync
+from dockctl.protocol.pdo import ControlPdo, SetpointFlags, SetpointPdo
+from dockctl.protocol.sdo import SdoRequest, SdoRequestKind
+from dockctl.protocol.timing import InterpolationPeriod
+from dockctl.virtual_axes.drive_set import (
     LOCAL_UDP_GROUP,
     DriveSet,
     enlarge_receive_buffer,
@@ -315,7 +314,7 @@ def run_xproc(rate_hz: int, duration_s: float) -> dict:
         [
             sys.executable,
             "-m",
-            "virtual_axes",
+            "dockctl.virtual_axes",
             "--interface",
             "udp_multicast",
             "--channel",

@@ -22,14 +22,13 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from host.errors import MotionAborted  # noqa: E402
-from host.executor.config import load_machine_config  # noqa: E402
-from host.executor.operations import home, measured_pose, pose_line_profile, run_stream  # noqa: E402
-from host.executor.session import Session  # noqa: E402
-from host.planning import Pose, load_mechanism  # noqa: E402
-from host.transport.bus import BusConfig  # noqa: E402
+from dockctl.host.errors import MotionAborted  # noqa: E402
+from dockctl.host.executor.config import load_machine_config  # noqa: E402
+from dockctl.host.executor.operations import home, measured_pose, pose_line_profile, run_stream  # noqa: E402
+from dockctl.host.executor.session import Session  # noqa: E402
+from dockctl.host.planning import Pose, load_mechanism  # noqa: E402
+from dockctl.host.transport.bus import BusConfig  # noqa: E402
 
 
 def main() -> int:

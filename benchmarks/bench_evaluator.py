@@ -16,9 +16,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from host.planning import Evaluator, PlannerOptions, load_mechanism, load_scenario
+from dockctl.host.planning import Evaluator, PlannerOptions, load_mechanism, load_scenario
 
 
 def main() -> None:

@@ -35,12 +35,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 from pymoo.indicators.hv import HV  # noqa: E402
 
-from host.planning import PlannerOptions, load_mechanism, load_scenario  # noqa: E402
-from host.planning.plan import plan  # noqa: E402
+from dockctl.host.planning import PlannerOptions, load_mechanism, load_scenario  # noqa: E402
+from dockctl.host.planning.plan import plan  # noqa: E402
 
 SCENARIOS = (
     ("paper", "configs/scenarios/paper.yaml", "configs/mechanism-paper-model.yaml"),
@@ -88,9 +87,9 @@ def one_run(name: str, scenario: str, mechanism: str, algorithm: str, population
 
 def seeds_only(scenario: str, mechanism: str, population: int, seed: int) -> dict:
     """The initial seeds alone (no optimiser): their fastest point after 1 ms verification."""
-    from host.planning import Evaluator
-    from host.planning.bound import time_optimal_bound
-    from host.planning.plan import SEED_FRACTION, seed_population, verify_point
+    from dockctl.host.planning import Evaluator
+    from dockctl.host.planning.bound import time_optimal_bound
+    from dockctl.host.planning.plan import SEED_FRACTION, seed_population, verify_point
 
     sc = load_scenario(ROOT / scenario)
     ev = Evaluator(load_mechanism(ROOT / mechanism), sc.start_pose, sc.goal_pose)
@@ -123,7 +122,7 @@ def tmax_sweep(seed: int, population: int, iterations: int,
 
 def overhead(population: int, iterations: int = 100) -> None:
     """Per-iteration cost of each optimiser itself, on a nearly free 3-objective problem."""
-    from host.optimise import BoxProblem, make_algorithm, run
+    from dockctl.host.optimise import BoxProblem, make_algorithm, run
 
     def evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         F = np.stack([X[:, 0], 1 - np.sqrt(X[:, 0]) + X[:, 1:].mean(1), X[:, 2]], axis=1)

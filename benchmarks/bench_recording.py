@@ -20,8 +20,7 @@ from pathlib import Path
 import can
 from mcap.writer import CompressionType, Writer
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout, not installed
-from host.recording import Direction, RecordingMetadata, open_recording
+from dockctl.host.recording import Direction, RecordingMetadata, open_recording
 
 POS = [1.25, -3.5, 12.0, 0.5, 1.25, -3.5, 12.0, 0.5]
 SW = [0x1237] * 8

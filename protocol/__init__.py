@@ -3,20 +3,20 @@
 Imports nothing of dockctl's and never opens a bus. The specification is docs/protocol.md;
 this package is its executable half:
 
-* :mod:`protocol.objects` -- object indices (``CONTROLWORD = 0x6040``, ...);
-* :mod:`protocol.od_table` / :mod:`protocol.eds` -- the object dictionary and ``kyct_drive.eds``;
-* :mod:`protocol.cobid` -- COB-IDs of the predefined connection set, node ids, host node id;
-* :mod:`protocol.cia402` -- states, modes, controlword/statusword bits, homing methods;
-* :mod:`protocol.pdo` -- PDO mappings and their codecs (setpoint, feedback, ...);
-* :mod:`protocol.frames` -- NMT, SYNC, heartbeat, EMCY codecs; :mod:`protocol.sdo` expedited SDO;
-* :mod:`protocol.codec` -- ``decode(can_id, data)`` / ``encode(message)`` for all of them;
-* :mod:`protocol.emcy` -- EMCY codes, error register bits, reactions;
-* :mod:`protocol.scaling` -- counts <-> mm/deg per axis; :mod:`protocol.timing` -- stream rules.
+* :mod:`dockctl.protocol.objects` -- object indices (``CONTROLWORD = 0x6040``, ...);
+* :mod:`dockctl.protocol.od_table` / :mod:`dockctl.protocol.eds` -- the object dictionary and ``kyct_drive.eds``;
+* :mod:`dockctl.protocol.cobid` -- COB-IDs of the predefined connection set, node ids, host node id;
+* :mod:`dockctl.protocol.cia402` -- states, modes, controlword/statusword bits, homing methods;
+* :mod:`dockctl.protocol.pdo` -- PDO mappings and their codecs (setpoint, feedback, ...);
+* :mod:`dockctl.protocol.frames` -- NMT, SYNC, heartbeat, EMCY codecs; :mod:`dockctl.protocol.sdo` expedited SDO;
+* :mod:`dockctl.protocol.codec` -- ``decode(can_id, data)`` / ``encode(message)`` for all of them;
+* :mod:`dockctl.protocol.emcy` -- EMCY codes, error register bits, reactions;
+* :mod:`dockctl.protocol.scaling` -- counts <-> mm/deg per axis; :mod:`dockctl.protocol.timing` -- stream rules.
 """
 
 from __future__ import annotations
 
-from protocol.cia402 import (
+from dockctl.protocol.cia402 import (
     Command,
     HomingMethod,
     HomingStatus,
@@ -26,13 +26,13 @@ from protocol.cia402 import (
     state_from_statusword,
     statusword_for,
 )
-from protocol.cobid import DEFAULT_JOINT_NODE_IDS, HOST_NODE_ID, Function, cob_id, parse_cob_id
-from protocol.codec import MESSAGE_TYPES, Message, decode, encode
-from protocol.eds import EDS_PATH
-from protocol.emcy import EmcyCode
-from protocol.errors import DecodeError, EncodeError, ProtocolError, ScalingError
-from protocol.frames import ESTOP, Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState, Sync
-from protocol.pdo import (
+from dockctl.protocol.cobid import DEFAULT_JOINT_NODE_IDS, HOST_NODE_ID, Function, cob_id, parse_cob_id
+from dockctl.protocol.codec import MESSAGE_TYPES, Message, decode, encode
+from dockctl.protocol.eds import EDS_PATH
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.errors import DecodeError, EncodeError, ProtocolError, ScalingError
+from dockctl.protocol.frames import ESTOP, Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState, Sync
+from dockctl.protocol.pdo import (
     ControlPdo,
     DiagnosticsPdo,
     FeedbackPdo,
@@ -41,8 +41,8 @@ from protocol.pdo import (
     StatusPdo,
     TargetPdo,
 )
-from protocol.scaling import KYCT125_SCALING, KYCT140_SCALING, AxisKind, AxisScaling
-from protocol.sdo import SdoRequest, SdoRequestKind, SdoResponse, SdoResponseKind
+from dockctl.protocol.scaling import KYCT125_SCALING, KYCT140_SCALING, AxisKind, AxisScaling
+from dockctl.protocol.sdo import SdoRequest, SdoRequestKind, SdoResponse, SdoResponseKind
 
 __all__ = [
     "DEFAULT_JOINT_NODE_IDS",

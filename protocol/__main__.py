@@ -1,5 +1,5 @@
-"""``python -m protocol``: regenerate ``protocol/kyct_drive.eds`` from ``protocol/od_table.py``."""
+"""``python -m dockctl.protocol``: regenerate ``protocol/kyct_drive.eds`` from ``protocol/od_table.py``."""
 
-from protocol.eds import main
+from dockctl.protocol.eds import main
 
 raise SystemExit(main())

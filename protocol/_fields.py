@@ -5,7 +5,7 @@ from __future__ import annotations
 import enum
 from typing import TypeVar
 
-from protocol.errors import DecodeError, EncodeError
+from dockctl.protocol.errors import DecodeError, EncodeError
 
 E = TypeVar("E", bound=enum.Enum)
 

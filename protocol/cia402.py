@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import enum
 
-from protocol.errors import DecodeError, EncodeError
+from dockctl.protocol.errors import DecodeError, EncodeError
 
 # --- controlword (0x6040) bits ------------------------------------------------------------
 CW_SWITCH_ON = 1 << 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import enum
 
-from protocol.errors import DecodeError, EncodeError
+from dockctl.protocol.errors import DecodeError, EncodeError
 
 NODE_ID_MIN = 1
 NODE_ID_MAX = 127

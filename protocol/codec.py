@@ -1,16 +1,16 @@
 """Dispatch: ``decode(can_id, data) -> Message`` and ``encode(message) -> (can_id, bytes)``.
 
 Covers every frame dockctl puts on or reads from the bus: NMT, SYNC, EMCY, heartbeat, the
-PDOs of :mod:`protocol.pdo` and expedited SDO (:mod:`protocol.sdo`). TIME (0x100) is not used;
+PDOs of :mod:`dockctl.protocol.pdo` and expedited SDO (:mod:`dockctl.protocol.sdo`). TIME (0x100) is not used;
 RPDO4/TPDO4 are disabled, so frames on their COB-IDs are a :class:`DecodeError`.
 """
 
 from __future__ import annotations
 
-from protocol.cobid import Function, parse_cob_id
-from protocol.errors import DecodeError, EncodeError
-from protocol.frames import Emcy, Heartbeat, NmtCommand, Sync
-from protocol.pdo import (
+from dockctl.protocol.cobid import Function, parse_cob_id
+from dockctl.protocol.errors import DecodeError, EncodeError
+from dockctl.protocol.frames import Emcy, Heartbeat, NmtCommand, Sync
+from dockctl.protocol.pdo import (
     ControlPdo,
     DiagnosticsPdo,
     FeedbackPdo,
@@ -18,7 +18,7 @@ from protocol.pdo import (
     StatusPdo,
     TargetPdo,
 )
-from protocol.sdo import SdoRequest, SdoResponse
+from dockctl.protocol.sdo import SdoRequest, SdoResponse
 
 Message = (
     NmtCommand

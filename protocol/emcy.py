@@ -1,7 +1,7 @@
 """EMCY error codes of the KYCT drive and the error register bits each sets (CiA 301 §7.2.7).
 
 An EMCY frame is ``u16 error code, u8 error register (0x1001), 5 manufacturer bytes``; this
-drive fills the 5 bytes as ``u16 statusword, u16 slot, u8 detail`` (see :mod:`protocol.frames`).
+drive fills the 5 bytes as ``u16 statusword, u16 slot, u8 detail`` (see :mod:`dockctl.protocol.frames`).
 """
 
 from __future__ import annotations

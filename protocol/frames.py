@@ -1,7 +1,7 @@
 """Codecs of the CiA 301 service frames: NMT, SYNC, heartbeat / boot-up, EMCY.
 
 Every message is a frozen dataclass with ``encode() -> (can_id, bytes)`` and a
-``decode(can_id, data)`` classmethod; :func:`protocol.codec.decode` dispatches on the CAN id.
+``decode(can_id, data)`` classmethod; :func:`dockctl.protocol.codec.decode` dispatches on the CAN id.
 Byte order is little endian (CiA 301).
 """
 
@@ -11,9 +11,9 @@ import enum
 import struct
 from dataclasses import dataclass
 
-from protocol._fields import U8, U16, check_enum, check_int, check_length, enum_from
-from protocol.cia402 import state_from_statusword
-from protocol.cobid import (
+from dockctl.protocol._fields import U8, U16, check_enum, check_int, check_length, enum_from
+from dockctl.protocol.cia402 import state_from_statusword
+from dockctl.protocol.cobid import (
     NMT_COB_ID,
     SYNC_COB_ID,
     Function,
@@ -21,9 +21,9 @@ from protocol.cobid import (
     cob_id,
     parse_cob_id,
 )
-from protocol.emcy import EmcyCode
-from protocol.errors import DecodeError, EncodeError
-from protocol.timing import SYNC_COUNTER_OVERFLOW
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.errors import DecodeError, EncodeError
+from dockctl.protocol.timing import SYNC_COUNTER_OVERFLOW
 
 
 def _expect(can_id: int, function: Function) -> int | None:
@@ -137,7 +137,7 @@ class Emcy:
     The last five are this drive's manufacturer-specific field: the statusword at the event
     (so the host sees the resulting CiA 402 state even where PDOs are off), the interpolation
     slot (mod 2^16) being applied (or the period counter outside a stream) and a code-specific
-    detail byte (:class:`protocol.emcy.HomingFailure`, :class:`protocol.emcy.LimitSwitch`, 0).
+    detail byte (:class:`dockctl.protocol.emcy.HomingFailure`, :class:`dockctl.protocol.emcy.LimitSwitch`, 0).
     """
 
     node_id: int

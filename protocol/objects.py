@@ -2,8 +2,8 @@
 
 CiA 301 communication objects (0x1000-0x1FFF), CiA 402 drive objects (0x6000-0x67FF) and the
 documented manufacturer objects (0x2000-0x5FFF). Types, access, defaults and units of each are in
-:mod:`protocol.od_table` (the source of ``kyct_drive.eds``) and in ``docs/protocol.md``.
-Position values are drive counts (see :mod:`protocol.scaling`); velocities counts/s;
+:mod:`dockctl.protocol.od_table` (the source of ``kyct_drive.eds``) and in ``docs/protocol.md``.
+Position values are drive counts (see :mod:`dockctl.protocol.scaling`); velocities counts/s;
 accelerations counts/s²; times as named.
 """
 

@@ -1,7 +1,7 @@
 """The object dictionary of the KYCT drive as data: the single source of ``kyct_drive.eds``.
 
 Each entry gives CANopen data type, access, default, PDO mappability and unit. The EDS is
-generated from this table (``python -m protocol``); a test checks the shipped file matches.
+generated from this table (``python -m dockctl.protocol``); a test checks the shipped file matches.
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-from protocol import objects as od
-from protocol import pdo, timing
+from dockctl.protocol import objects as od
+from dockctl.protocol import pdo, timing
 
 
 class DataType(enum.Enum):

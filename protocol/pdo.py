@@ -26,12 +26,12 @@ import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from protocol import objects as od
-from protocol._fields import I32, U16, U32, check_enum, check_int, check_length, enum_from
-from protocol.cia402 import OpMode, state_from_statusword
-from protocol.cobid import Function, check_node_id, cob_id, parse_cob_id
-from protocol.emcy import EmcyCode
-from protocol.errors import DecodeError, EncodeError
+from dockctl.protocol import objects as od
+from dockctl.protocol._fields import I32, U16, U32, check_enum, check_int, check_length, enum_from
+from dockctl.protocol.cia402 import OpMode, state_from_statusword
+from dockctl.protocol.cobid import Function, check_node_id, cob_id, parse_cob_id
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.errors import DecodeError, EncodeError
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ import enum
 import math
 from dataclasses import dataclass
 
-from protocol.errors import EncodeError, ScalingError
+from dockctl.protocol.errors import EncodeError, ScalingError
 
 INT32_MIN = -(2**31)
 INT32_MAX = 2**31 - 1

@@ -13,9 +13,9 @@ import enum
 import struct
 from dataclasses import dataclass
 
-from protocol._fields import U8, U16, U32, check_enum, check_int, check_length
-from protocol.cobid import Function, check_node_id, cob_id, parse_cob_id
-from protocol.errors import DecodeError, EncodeError
+from dockctl.protocol._fields import U8, U16, U32, check_enum, check_int, check_length
+from dockctl.protocol.cobid import Function, check_node_id, cob_id, parse_cob_id
+from dockctl.protocol.errors import DecodeError, EncodeError
 
 _HEADER = struct.Struct("<BHB")
 _ABORT = struct.Struct("<BHBI")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from protocol.errors import DecodeError, EncodeError
+from dockctl.protocol.errors import DecodeError, EncodeError
 
 SLOT_MODULUS = 1 << 16  # slots travel as u16 on the wire
 #: A received u16 slot is resolved to the full slot nearest the reference, within this window.

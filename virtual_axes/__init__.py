@@ -16,9 +16,9 @@ Layout (a reader should guess a file's job from its path):
 Imports ``protocol`` and never ``host``. See docs/virtual_axes.md.
 """
 
-from virtual_axes.drive_set import LOCAL_UDP_GROUP, DriveSet, Faults
-from virtual_axes.embedded import EmbeddedBackend
-from virtual_axes.errors import ConfigError, NotRunningError, VirtualAxesError
+from dockctl.virtual_axes.drive_set import LOCAL_UDP_GROUP, DriveSet, Faults
+from dockctl.virtual_axes.embedded import EmbeddedBackend
+from dockctl.virtual_axes.errors import ConfigError, NotRunningError, VirtualAxesError
 
 __all__ = [
     "LOCAL_UDP_GROUP",

@@ -1,7 +1,7 @@
-"""``python -m virtual_axes``: see :mod:`virtual_axes.cli`."""
+"""``python -m dockctl.virtual_axes``: see :mod:`dockctl.virtual_axes.cli`."""
 
 import sys
 
-from virtual_axes.cli import main
+from dockctl.virtual_axes.cli import main
 
 sys.exit(main())

@@ -8,8 +8,8 @@ Units: counts, counts/s, counts/s²; time in drive ticks.
 
 from __future__ import annotations
 
-from protocol import objects as od
-from protocol.cia402 import (
+from dockctl.protocol import objects as od
+from dockctl.protocol.cia402 import (
     CW_HALT,
     CW_NEW_SETPOINT,
     STATE_STATUSWORD_BITS,
@@ -28,10 +28,10 @@ from protocol.cia402 import (
     OpMode,
     State,
 )
-from protocol.emcy import EmcyCode, LimitSwitch
-from virtual_axes.homing import HomingProcedure, Phase
-from virtual_axes.modes import OperatingModes
-from virtual_axes.ramp import brake
+from dockctl.protocol.emcy import EmcyCode, LimitSwitch
+from dockctl.virtual_axes.homing import HomingProcedure, Phase
+from dockctl.virtual_axes.modes import OperatingModes
+from dockctl.virtual_axes.ramp import brake
 
 _VOLTAGE_ON = frozenset(
     {

@@ -10,7 +10,7 @@ quick stop active.
 
 from __future__ import annotations
 
-from protocol.cia402 import (
+from dockctl.protocol.cia402 import (
     CW_FAULT_RESET,
     TRANSITIONS,
     Command,

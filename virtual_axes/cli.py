@@ -1,6 +1,6 @@
-"""``dockctl virtual-axes`` and ``python -m virtual_axes``: host the eight drives on a bus.
+"""``dockctl virtual-axes`` and ``python -m dockctl.virtual_axes``: host the eight drives on a bus.
 
-    python -m virtual_axes --interface udp_multicast \\
+    python -m dockctl.virtual_axes --interface udp_multicast \\
         --channel ff11:7079:7468:6f6e:6465:6d6f:6d63:6173 --port 43999
     dockctl virtual-axes --interface socketcan --channel vcan0 --config axes.yaml
 
@@ -19,15 +19,15 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from virtual_axes.drive_set import LOCAL_UDP_GROUP, DriveSet
-from virtual_axes.errors import VirtualAxesError
-from virtual_axes.runtime import LoopStats
+from dockctl.virtual_axes.drive_set import LOCAL_UDP_GROUP, DriveSet
+from dockctl.virtual_axes.errors import VirtualAxesError
+from dockctl.virtual_axes.runtime import LoopStats
 
 logger = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options shared by the dockctl plugin and ``python -m virtual_axes``."""
+    """The options shared by the dockctl plugin and ``python -m dockctl.virtual_axes``."""
     parser.add_argument(
         "--interface",
         default="udp_multicast",
@@ -153,7 +153,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m virtual_axes", description=__doc__.splitlines()[0]
+        prog="python -m dockctl.virtual_axes", description=__doc__.splitlines()[0]
     )
     add_arguments(parser)
     parser.add_argument("-v", "--verbose", action="count", default=0)

@@ -29,8 +29,8 @@ from typing import Any
 
 import yaml
 
-from protocol.scaling import AxisScaling, linear_scaling, rotary_scaling
-from virtual_axes.errors import ConfigError
+from dockctl.protocol.scaling import AxisScaling, linear_scaling, rotary_scaling
+from dockctl.virtual_axes.errors import ConfigError
 
 JOINT_NAMES = ("J1", "J2", "J3", "J4", "J5", "J6", "J7", "J8")
 

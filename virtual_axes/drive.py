@@ -3,7 +3,7 @@
 Per drive: NMT slave, heartbeat producer (0x1017) and consumer (0x1016), SDO server
 (python-canopen ``SdoServer`` on the drive's ``ObjectStore``), EMCY producer and PDOs compiled
 from the mapping objects at every NMT Start (docs/protocol.md §3, §5). The CiA 402 side
-(state machine reactions, modes, monitors) is ``virtual_axes.application``. Units: drive
+(state machine reactions, modes, monitors) is ``dockctl.virtual_axes.application``. Units: drive
 counts (protocol.scaling), counts/s, counts/s²; time in drive ticks.
 
 The drive is driven by ``DriveLoop``: ``routes()`` tells which COB-IDs it listens to,
@@ -19,16 +19,16 @@ from canopen.objectdictionary.datatypes import NUMBER_TYPES
 from canopen.sdo import SdoAbortedError
 from canopen.sdo.server import SdoServer
 
-from protocol import objects as od
-from protocol.cia402 import OpMode, State
-from protocol.emcy import EmcyCode
-from protocol.frames import NmtCommandSpecifier, NmtState
-from virtual_axes.application import Cia402Application
-from virtual_axes.cia402 import StateMachine
-from virtual_axes.config import AxisConfig, AxisKind
-from virtual_axes.interpolation import InterpolationBuffer
-from virtual_axes.nmt import COMMAND_TO_STATE, HeartbeatConsumer, HeartbeatProducer
-from virtual_axes.objects import (
+from dockctl.protocol import objects as od
+from dockctl.protocol.cia402 import OpMode, State
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
+from dockctl.virtual_axes.application import Cia402Application
+from dockctl.virtual_axes.cia402 import StateMachine
+from dockctl.virtual_axes.config import AxisConfig, AxisKind
+from dockctl.virtual_axes.interpolation import InterpolationBuffer
+from dockctl.virtual_axes.nmt import COMMAND_TO_STATE, HeartbeatConsumer, HeartbeatProducer
+from dockctl.virtual_axes.objects import (
     ABORT_CANNOT_MAP,
     ABORT_INVALID_VALUE,
     CompiledPdo,
@@ -36,12 +36,12 @@ from virtual_axes.objects import (
     load_object_dictionary,
     mappable,
 )
-from virtual_axes.physics import AxisPhysics
-from virtual_axes.process_data import (
+from dockctl.virtual_axes.physics import AxisPhysics
+from dockctl.virtual_axes.process_data import (
     _LIVE_KEYS,
     ProcessData,
 )
-from virtual_axes.ramp import brake
+from dockctl.virtual_axes.ramp import brake
 
 logger = logging.getLogger(__name__)
 

@@ -17,11 +17,11 @@ from typing import Any, Self
 
 import can
 
-from protocol import objects as od
-from virtual_axes.config import DriveSetConfig, load_config
-from virtual_axes.drive import Drive
-from virtual_axes.errors import ConfigError
-from virtual_axes.runtime import DriveLoop, LoopStats
+from dockctl.protocol import objects as od
+from dockctl.virtual_axes.config import DriveSetConfig, load_config
+from dockctl.virtual_axes.drive import Drive
+from dockctl.virtual_axes.errors import ConfigError
+from dockctl.virtual_axes.runtime import DriveLoop, LoopStats
 
 logger = logging.getLogger(__name__)
 

@@ -23,8 +23,8 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-from virtual_axes.drive_set import DriveSet, Faults
-from virtual_axes.errors import NotRunningError
+from dockctl.virtual_axes.drive_set import DriveSet, Faults
+from dockctl.virtual_axes.errors import NotRunningError
 
 #: GIL switch interval set (if larger) when the drives start in the host's process
 SWITCH_INTERVAL_S = 0.0005

@@ -22,8 +22,8 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-from protocol.cia402 import HomingMethod
-from virtual_axes.ramp import brake, cruise
+from dockctl.protocol.cia402 import HomingMethod
+from dockctl.virtual_axes.ramp import brake, cruise
 
 
 class Signal(enum.Enum):

@@ -24,9 +24,9 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-from protocol.emcy import EmcyCode
-from protocol.pdo import SetpointFlags
-from protocol.timing import unwrap_slot
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.pdo import SetpointFlags
+from dockctl.protocol.timing import unwrap_slot
 
 _END = int(SetpointFlags.END)
 

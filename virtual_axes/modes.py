@@ -1,14 +1,14 @@
 """The operating modes of a drive: profile position (1), homing (6), interpolated position (7).
 
-A mixin of ``Drive`` beside ``virtual_axes.application`` (docs/protocol.md §7–§9). Each
+A mixin of ``Drive`` beside ``dockctl.virtual_axes.application`` (docs/protocol.md §7–§9). Each
 ``_tick_*`` advances the position demand by one drive tick; units are counts, counts/s,
 counts/s².
 """
 
 from __future__ import annotations
 
-from protocol import objects as od
-from protocol.cia402 import (
+from dockctl.protocol import objects as od
+from dockctl.protocol.cia402 import (
     CW_ABS_REL,
     CW_CHANGE_SET_IMMEDIATELY,
     CW_HALT,
@@ -16,9 +16,9 @@ from protocol.cia402 import (
     OpMode,
     State,
 )
-from protocol.emcy import EmcyCode, HomingFailure, LimitSwitch
-from virtual_axes.homing import SHAPES, HomingProcedure, Phase, Signal
-from virtual_axes.ramp import approach, brake
+from dockctl.protocol.emcy import EmcyCode, HomingFailure, LimitSwitch
+from dockctl.virtual_axes.homing import SHAPES, HomingProcedure, Phase, Signal
+from dockctl.virtual_axes.ramp import approach, brake
 
 _HOMING_METHODS = {m.value: m for m in HomingMethod}
 K_CONTROLWORD = (od.CONTROLWORD, 0)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from protocol.frames import NmtCommandSpecifier, NmtState
+from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
 
 #: NMT command specifier -> state after the command (reset commands boot into pre-operational)
 COMMAND_TO_STATE = {

@@ -20,8 +20,8 @@ import canopen
 from canopen import objectdictionary as odlib
 from canopen.objectdictionary import datatypes as dt
 
-from protocol import objects as od
-from protocol.eds import EDS_PATH
+from dockctl.protocol import objects as od
+from dockctl.protocol.eds import EDS_PATH
 
 Key = tuple[int, int]
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from virtual_axes.config import AxisConfig, AxisKind, EncoderLocation
+from dockctl.virtual_axes.config import AxisConfig, AxisKind, EncoderLocation
 
 
 class AxisPhysics:

@@ -1,7 +1,7 @@
 """The process-data side of a drive: PDOs, SYNC, EMCY and the live objects behind them.
 
 A mixin of ``Drive`` (docs/protocol.md §5, §9 rule 11, §10). PDOs are compiled from their
-communication and mapping objects at NMT Start (``virtual_axes.objects``); a TPDO packs only its
+communication and mapping objects at NMT Start (``dockctl.virtual_axes.objects``); a TPDO packs only its
 own live objects, so the drive tick stays cheap.
 """
 
@@ -12,11 +12,11 @@ import struct
 from collections.abc import Callable
 from typing import Any
 
-from protocol import objects as od
-from protocol.emcy import ERROR_REGISTER, EmcyCode
-from protocol.frames import NmtState
-from protocol.timing import sync_counter_steps
-from virtual_axes.objects import CompiledPdo, compile_pdo
+from dockctl.protocol import objects as od
+from dockctl.protocol.emcy import ERROR_REGISTER, EmcyCode
+from dockctl.protocol.frames import NmtState
+from dockctl.protocol.timing import sync_counter_steps
+from dockctl.virtual_axes.objects import CompiledPdo, compile_pdo
 
 logger = logging.getLogger(__name__)
 

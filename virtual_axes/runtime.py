@@ -29,7 +29,7 @@ from typing import Protocol
 
 import can
 
-from virtual_axes.errors import NotRunningError
+from dockctl.virtual_axes.errors import NotRunningError
 
 logger = logging.getLogger(__name__)
 

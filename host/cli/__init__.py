@@ -13,13 +13,13 @@ import logging
 import sys
 from importlib.metadata import entry_points
 
-from host import __version__
-from host.errors import DockctlError
+from dockctl.host import __version__
+from dockctl.host.errors import DockctlError
 
 COMMAND_MODULES = (
-    "host.cli.plan",
-    "host.cli.machine",
-    "host.cli.replay",
+    "dockctl.host.cli.plan",
+    "dockctl.host.cli.machine",
+    "dockctl.host.cli.replay",
 )
 
 

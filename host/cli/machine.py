@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from host.cli.plan import _float, _int, parse_pose
-from host.devices.state import MachineState
-from host.errors import DockctlError, InputError, MotionAborted
-from host.executor.config import DEFAULT_MACHINE_PATH, load_machine_config
-from host.executor.operations import (
+from dockctl.host.cli.plan import _float, _int, parse_pose
+from dockctl.host.devices.state import MachineState
+from dockctl.host.errors import DockctlError, InputError, MotionAborted
+from dockctl.host.executor.config import DEFAULT_MACHINE_PATH, load_machine_config
+from dockctl.host.executor.operations import (
     POSE_AXES,
     check_final_pose,
     home,
@@ -33,15 +33,15 @@ from host.executor.operations import (
     run_stream,
     sample_trajectory,
 )
-from host.executor.planner_process import plan_in_subprocess
-from host.executor.session import Session
-from host.planning import Pose, load_mechanism, load_scenario
-from host.planning.mechanism import DEFAULT_MECHANISM_PATH, JOINT_NAMES
-from host.planning.output import load_plan, plan_document
-from host.planning.problem import PlannerOptions
-from host.recording import EventKind, RecordingMetadata, default_recording_path, open_recording
-from host.transport.bus import add_bus_arguments, bus_from_args, open_bus
-from host.transport.link import CanLink
+from dockctl.host.executor.planner_process import plan_in_subprocess
+from dockctl.host.executor.session import Session
+from dockctl.host.planning import Pose, load_mechanism, load_scenario
+from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH, JOINT_NAMES
+from dockctl.host.planning.output import load_plan, plan_document
+from dockctl.host.planning.problem import PlannerOptions
+from dockctl.host.recording import EventKind, RecordingMetadata, default_recording_path, open_recording
+from dockctl.host.transport.bus import add_bus_arguments, bus_from_args, open_bus
+from dockctl.host.transport.link import CanLink
 
 logger = logging.getLogger(__name__)
 
@@ -271,7 +271,7 @@ def run_dock(args) -> int:
                                     "gamma_deg")])
     else:
         goal = parse_pose(args.goal, "goal")
-    from host.planning import check_reachable
+    from dockctl.host.planning import check_reachable
 
     check_reachable(mech, goal.as_array()[None, :], "goal")
     if scenario is not None:
@@ -355,7 +355,7 @@ def run_dock(args) -> int:
 
 def run_estop(args) -> int:
     """Send the e-stop frame; on a shared bus, report which drives acknowledged."""
-    from protocol.frames import ESTOP
+    from dockctl.protocol.frames import ESTOP
 
     bus = bus_from_args(args)
     if bus.embedded:
@@ -442,7 +442,7 @@ def execute_recording(args, rec) -> dict:
         InputError: no setpoints in the window, or the machine is not at the start.
         MotionAborted: E-STOP during the replay.
     """
-    from host.recording.analysis import window_mask
+    from dockctl.host.recording.analysis import window_mask
 
     mech, cfg = _configs(args)
     sp = rec.setpoints

@@ -17,15 +17,15 @@ from pathlib import Path
 
 from typing import TYPE_CHECKING
 
-from host.errors import InputError
-from host.optimise import DEFAULT_ITERATIONS, DEFAULT_POPULATION, AlgorithmName
-from host.planning.mechanism import DEFAULT_MECHANISM_PATH, load_mechanism
-from host.planning.output import DEFAULT_PERIOD_S, check_output_dir, write_plan
-from host.planning.pose import Pose
-from host.planning.scenario import load_scenario
+from dockctl.host.errors import InputError
+from dockctl.host.optimise import DEFAULT_ITERATIONS, DEFAULT_POPULATION, AlgorithmName
+from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH, load_mechanism
+from dockctl.host.planning.output import DEFAULT_PERIOD_S, check_output_dir, write_plan
+from dockctl.host.planning.pose import Pose
+from dockctl.host.planning.scenario import load_scenario
 
 if TYPE_CHECKING:
-    from host.planning.plan import PlanResult
+    from dockctl.host.planning.plan import PlanResult
 
 MAX_PERIOD_S = 1.0
 
@@ -171,7 +171,7 @@ def run_plan(args: argparse.Namespace) -> int:
     if out is not None:
         check_output_dir(out)
     start, goal, mechanism = _poses_and_mechanism(args)
-    from host.planning.problem import PlannerOptions  # heavy (pymoo): only when planning
+    from dockctl.host.planning.problem import PlannerOptions  # heavy (pymoo): only when planning
 
     options = PlannerOptions(t_max_s=t_max_s)
     result = _plan_with_progress(start, goal, mechanism, algorithm, population, iterations,
@@ -196,7 +196,7 @@ def _plan_with_progress(start, goal, mechanism, algorithm, population, iteration
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
-    from host.planning.plan import plan
+    from dockctl.host.planning.plan import plan
 
     console = Console(stderr=True)
     with Progress(

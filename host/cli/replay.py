@@ -19,11 +19,11 @@ from typing import Any
 
 import can
 
-from host.errors import BusError, InputError
-from host.recording import Direction, Recording, read_recording
-from host.recording.analysis import check_window, compare, summary, window_mask
-from host.recording.channels import TOPIC_CAN, TOPIC_SCENE
-from host.recording.reader import ALL_TOPICS
+from dockctl.host.errors import BusError, InputError
+from dockctl.host.recording import Direction, Recording, read_recording
+from dockctl.host.recording.analysis import check_window, compare, summary, window_mask
+from dockctl.host.recording.channels import TOPIC_CAN, TOPIC_SCENE
+from dockctl.host.recording.reader import ALL_TOPICS
 
 logger = logging.getLogger(__name__)
 
@@ -115,7 +115,7 @@ def run_replay(args: argparse.Namespace) -> int:
             "(a faster replay would exceed the recorded velocity/acceleration/jerk limits)"
         )
     if args.execute:
-        from host.cli.machine import execute_recording
+        from dockctl.host.cli.machine import execute_recording
 
         rec = read_recording(args.file)
         check_window(rec, args.start_s, args.end_s)
@@ -129,7 +129,7 @@ def run_replay(args: argparse.Namespace) -> int:
     check_window(rec, args.start_s, args.end_s)
     result = summary(rec, args.start_s, args.end_s)
     if args.plot:
-        from host.recording.plot import plot_tracking
+        from dockctl.host.recording.plot import plot_tracking
 
         result["plot"] = str(plot_tracking(rec, args.plot, args.start_s, args.end_s))
     if args.can:
@@ -165,7 +165,7 @@ def _open_bus(args: argparse.Namespace) -> can.BusABC:
         InputError: no bus named (--can replays onto a real or shared bus).
         BusError: the bus cannot be opened.
     """
-    from host.transport.bus import open_bus, resolve_bus
+    from dockctl.host.transport.bus import open_bus, resolve_bus
 
     config = resolve_bus(args.interface, args.channel, args.bitrate, getattr(args, "port", None))
     if config.embedded:

@@ -1,7 +1,7 @@
 """The eight drives together: connect, configure, enable, home, profile moves, e-stop.
 
 SDO traffic stays on the calling thread (python-canopen's SDO client has no lock); PDOs go
-through :class:`host.devices.drive.RemoteDrive`. Object indices come from protocol/.
+through :class:`dockctl.host.devices.drive.RemoteDrive`. Object indices come from protocol/.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from importlib import resources
 
 import canopen
 
-from protocol import objects as od
-from protocol.cia402 import (
+from dockctl.protocol import objects as od
+from dockctl.protocol.cia402 import (
     CW_NEW_SETPOINT,
     SW_HOMED,
     SW_HOMING_ERROR,
@@ -27,26 +27,26 @@ from protocol.cia402 import (
     State,
     state_from_statusword,
 )
-from protocol.errors import DecodeError
-from protocol.cobid import HOST_NODE_ID
-from protocol.emcy import EmcyCode, HomingFailure
-from protocol.frames import Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState
-from protocol.scaling import KYCT125_SCALING, KYCT140_SCALING
-from protocol.timing import (
+from dockctl.protocol.errors import DecodeError
+from dockctl.protocol.cobid import HOST_NODE_ID
+from dockctl.protocol.emcy import EmcyCode, HomingFailure
+from dockctl.protocol.frames import Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState
+from dockctl.protocol.scaling import KYCT125_SCALING, KYCT140_SCALING
+from dockctl.protocol.timing import (
     DEFAULT_BUFFER_SIZE,
     DEFAULT_SYNC_CYCLE_US,
     InterpolationPeriod,
     slots_for,
 )
 
-from host.devices.drive import Feedback, RemoteDrive
-from host.errors import BusError, MotionAborted
-from host.executor.config import HomingSpec, MachineConfig
-from host.planning.mechanism import JOINT_NAMES
+from dockctl.host.devices.drive import Feedback, RemoteDrive
+from dockctl.host.errors import BusError, MotionAborted
+from dockctl.host.executor.config import HomingSpec, MachineConfig
+from dockctl.host.planning.mechanism import JOINT_NAMES
 
 logger = logging.getLogger(__name__)
 
-EDS_PATH = str(resources.files("protocol") / "kyct_drive.eds")
+EDS_PATH = str(resources.files("dockctl.protocol") / "kyct_drive.eds")
 ROTARY_JOINTS = (3, 7)
 SDO_TIMEOUT_S = 1.0
 SDO_RETRIES = 3

@@ -22,7 +22,7 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from host.errors import MotionAborted
+from dockctl.host.errors import MotionAborted
 
 logger = logging.getLogger(__name__)
 

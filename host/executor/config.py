@@ -11,11 +11,11 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from protocol.cia402 import HomingMethod
-from protocol.timing import SUPPORTED_PERIODS_US
+from dockctl.protocol.cia402 import HomingMethod
+from dockctl.protocol.timing import SUPPORTED_PERIODS_US
 
-from host.planning._yaml import Section, load_yaml_mapping
-from host.planning.mechanism import JOINT_NAMES
+from dockctl.host.planning._yaml import Section, load_yaml_mapping
+from dockctl.host.planning.mechanism import JOINT_NAMES
 
 DEFAULT_MACHINE_PATH = Path(__file__).resolve().parents[2] / "configs" / "machine.yaml"
 #: Virtual drive configuration the embedded backend starts with (segment rigid, un-homed).

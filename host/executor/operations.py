@@ -1,7 +1,7 @@
 """The operator's motions: home, jog, dock — each inside a :class:`Session`.
 
 Every motion is refused unless the machine is in the right state, checked for reach and limits
-before it starts, run under :func:`host.executor.session.motion_guard` (Ctrl-C, SIGTERM and
+before it starts, run under :func:`dockctl.host.executor.session.motion_guard` (Ctrl-C, SIGTERM and
 every monitor become an E-STOP), and recorded.
 """
 
@@ -16,16 +16,16 @@ from dataclasses import dataclass
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory as RuckigTrajectory
 
-from protocol.cia402 import OpMode
+from dockctl.protocol.cia402 import OpMode
 
-from host.devices.state import MachineState
-from host.errors import InputError, MotionAborted
-from host.executor.safety import check_heartbeats
-from host.executor.session import Session, motion_guard
-from host.executor.stream import StreamResult, stream_profile
-from host.planning import Pose, check_reachable, forward, inverse
-from host.planning.mechanism import JOINT_NAMES
-from host.recording import EventKind
+from dockctl.host.devices.state import MachineState
+from dockctl.host.errors import InputError, MotionAborted
+from dockctl.host.executor.safety import check_heartbeats
+from dockctl.host.executor.session import Session, motion_guard
+from dockctl.host.executor.stream import StreamResult, stream_profile
+from dockctl.host.planning import Pose, check_reachable, forward, inverse
+from dockctl.host.planning.mechanism import JOINT_NAMES
+from dockctl.host.recording import EventKind
 
 logger = logging.getLogger(__name__)
 

@@ -3,7 +3,7 @@
 NOTES.md: one CPU-bound Python thread pushes the other threads' wake-ups to the 5 ms GIL switch
 interval and beyond; planning in the process that produces the host heartbeat (and, embedded,
 runs the virtual drives) starves both — the drives see the host heartbeat lost. So the
-optimiser runs in a child interpreter (``python -m host.executor.planner_process``): the
+optimiser runs in a child interpreter (``python -m dockctl.host.executor.planner_process``): the
 arguments go in as a pickle on stdin, progress comes back as lines on stderr, the result (or
 the exception) as a pickle on stdout. A plain child process, not multiprocessing's spawn,
 so the caller's ``__main__`` is never re-imported.
@@ -17,11 +17,11 @@ import sys
 import threading
 from collections.abc import Callable
 
-from host.errors import PlanningError
-from host.planning.mechanism import Mechanism
-from host.planning.plan import PlanResult, plan
-from host.planning.pose import Pose
-from host.planning.problem import PlannerOptions
+from dockctl.host.errors import PlanningError
+from dockctl.host.planning.mechanism import Mechanism
+from dockctl.host.planning.plan import PlanResult, plan
+from dockctl.host.planning.pose import Pose
+from dockctl.host.planning.problem import PlannerOptions
 
 _PROGRESS = "dockctl-progress"
 
@@ -29,14 +29,14 @@ _PROGRESS = "dockctl-progress"
 def plan_in_subprocess(start: Pose, goal: Pose, mechanism: Mechanism, algorithm: str,
                        population: int, iterations: int, seed: int, options: PlannerOptions,
                        progress: Callable[[int, int], None] | None = None) -> PlanResult:
-    """:func:`host.planning.plan.plan` in a child process (same arguments, same result).
+    """:func:`dockctl.host.planning.plan.plan` in a child process (same arguments, same result).
 
     Raises:
         whatever ``plan`` raises (ReachError, PlanningError, InputError), re-raised here;
         PlanningError if the child dies.
     """
     args = (start, goal, mechanism, algorithm, population, iterations, seed, options)
-    proc = subprocess.Popen([sys.executable, "-m", "host.executor.planner_process"],
+    proc = subprocess.Popen([sys.executable, "-m", "dockctl.host.executor.planner_process"],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
     errors: list[str] = []

@@ -4,7 +4,7 @@
 feedback monitors, the streaming loop for heartbeat and underrun checks, a signal handler for
 Ctrl-C). The first trip sends the e-stop frame at once, latches the machine's E-STOP and records
 the event; the thread that owns the motion then waits for the drives' acknowledgements, disables
-them and raises :class:`host.errors.MotionAborted` with the reason.
+them and raises :class:`dockctl.host.errors.MotionAborted` with the reason.
 """
 
 from __future__ import annotations
@@ -16,17 +16,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from protocol.cia402 import SW_INTERNAL_LIMIT_ACTIVE
-from protocol.emcy import EmcyCode
-from protocol.frames import ESTOP, Emcy
-from protocol.timing import unwrap_slot
+from dockctl.protocol.cia402 import SW_INTERNAL_LIMIT_ACTIVE
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.frames import ESTOP, Emcy
+from dockctl.protocol.timing import unwrap_slot
 
-from host.devices.drive import Feedback, RemoteDrive
-from host.devices.state import Machine
-from host.executor.config import MachineConfig
-from host.planning.kinematics import forward
-from host.planning.mechanism import Mechanism
-from host.recording import EventKind
+from dockctl.host.devices.drive import Feedback, RemoteDrive
+from dockctl.host.devices.state import Machine
+from dockctl.host.executor.config import MachineConfig
+from dockctl.host.planning.kinematics import forward
+from dockctl.host.planning.mechanism import Mechanism
+from dockctl.host.recording import EventKind
 
 logger = logging.getLogger(__name__)
 
@@ -70,7 +70,7 @@ class Safety:
         self.position_lost: str | None = None
 
     def clear(self) -> None:
-        """Forget the last trip (only :meth:`host.executor.session.Session.reset` calls it)."""
+        """Forget the last trip (only :meth:`dockctl.host.executor.session.Session.reset` calls it)."""
         with self._lock:
             self.tripped = None
             self.estop_sent_s = None

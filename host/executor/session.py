@@ -16,18 +16,18 @@ from collections.abc import Iterator
 
 import can
 
-from protocol.cia402 import Command, OpMode, State
-from protocol.frames import NmtCommandSpecifier, NmtState
+from dockctl.protocol.cia402 import Command, OpMode, State
+from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
 
-from host.devices.axes import Axes
-from host.devices.state import Machine, MachineState, StateChange
-from host.errors import BusError, MotionAborted
-from host.executor.config import DEFAULT_VIRTUAL_DRIVES_PATH, MachineConfig
-from host.executor.safety import Safety, StreamMonitor
-from host.planning.mechanism import Mechanism
-from host.recording import Direction, EventKind
-from host.transport.bus import BusConfig, load_embedded_backend, open_bus
-from host.transport.link import CanLink
+from dockctl.host.devices.axes import Axes
+from dockctl.host.devices.state import Machine, MachineState, StateChange
+from dockctl.host.errors import BusError, MotionAborted
+from dockctl.host.executor.config import DEFAULT_VIRTUAL_DRIVES_PATH, MachineConfig
+from dockctl.host.executor.safety import Safety, StreamMonitor
+from dockctl.host.planning.mechanism import Mechanism
+from dockctl.host.recording import Direction, EventKind
+from dockctl.host.transport.bus import BusConfig, load_embedded_backend, open_bus
+from dockctl.host.transport.link import CanLink
 
 logger = logging.getLogger(__name__)
 

@@ -17,17 +17,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from protocol.cia402 import SW_IP_MODE_ACTIVE, SW_TARGET_REACHED, Command, OpMode
-from protocol.frames import Sync
-from protocol.timing import DEFAULT_SYNC_CYCLE_US, slots_for, sync_counter_after, unwrap_slot
+from dockctl.protocol.cia402 import SW_IP_MODE_ACTIVE, SW_TARGET_REACHED, Command, OpMode
+from dockctl.protocol.frames import Sync
+from dockctl.protocol.timing import DEFAULT_SYNC_CYCLE_US, slots_for, sync_counter_after, unwrap_slot
 
-from host.devices.axes import Axes
-from host.devices.state import MachineState
-from host.errors import InputError, MotionAborted
-from host.executor.safety import PLAUSIBLE_SLOTS, Safety, StreamMonitor, check_heartbeats
-from host.planning.kinematics import forward, zero_support_points_mm
-from host.planning.mechanism import Mechanism
-from host.recording import EventKind
+from dockctl.host.devices.axes import Axes
+from dockctl.host.devices.state import MachineState
+from dockctl.host.errors import InputError, MotionAborted
+from dockctl.host.executor.safety import PLAUSIBLE_SLOTS, Safety, StreamMonitor, check_heartbeats
+from dockctl.host.planning.kinematics import forward, zero_support_points_mm
+from dockctl.host.planning.mechanism import Mechanism
+from dockctl.host.recording import EventKind
 
 logger = logging.getLogger(__name__)
 

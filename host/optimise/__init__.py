@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from enum import Enum
 
-from host.optimise.base import (
+from dockctl.host.optimise.base import (
     DEFAULT_ARCHIVE_SIZE,
     DEFAULT_ITERATIONS,
     DEFAULT_POPULATION,
@@ -23,9 +23,9 @@ from host.optimise.base import (
     OptimiseResult,
     run,
 )
-from host.optimise.lcssa import LevyCauchySalpSwarm
-from host.optimise.selection import DEFAULT_WEIGHTS, average_optimal_index, normalised_scores
-from host.optimise.ssa import SalpSwarm
+from dockctl.host.optimise.lcssa import LevyCauchySalpSwarm
+from dockctl.host.optimise.selection import DEFAULT_WEIGHTS, average_optimal_index, normalised_scores
+from dockctl.host.optimise.ssa import SalpSwarm
 
 
 class AlgorithmName(Enum):
@@ -39,7 +39,7 @@ class AlgorithmName(Enum):
 def _nsga2() -> type[Algorithm]:
     # imported on use: pymoo's NSGA-II costs ~0.35 s of import time, which every dockctl verb
     # would otherwise pay when the CLI builds its parser
-    from host.optimise.nsga2 import Nsga2
+    from dockctl.host.optimise.nsga2 import Nsga2
 
     return Nsga2
 

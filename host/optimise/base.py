@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from host.optimise.archive import Archive
+from dockctl.host.optimise.archive import Archive
 
 EvaluateFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 ProgressFn = Callable[[int, int, int], None]

@@ -40,9 +40,9 @@ import math
 
 import numpy as np
 
-from host.optimise.archive import constraint_violation, dominates
-from host.optimise.base import Algorithm
-from host.optimise.ssa import c1_coefficient, follow_chain
+from dockctl.host.optimise.archive import constraint_violation, dominates
+from dockctl.host.optimise.base import Algorithm
+from dockctl.host.optimise.ssa import c1_coefficient, follow_chain
 
 LEVY_BETA = 1.5
 THETA = 0.05

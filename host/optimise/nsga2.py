@@ -12,7 +12,7 @@ import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.problem import Problem
 
-from host.optimise.base import Algorithm, CountingProblem
+from dockctl.host.optimise.base import Algorithm, CountingProblem
 
 
 class _PymooProblem(Problem):

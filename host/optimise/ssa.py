@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from host.optimise.base import Algorithm
+from dockctl.host.optimise.base import Algorithm
 
 
 def c1_coefficient(t: int, t_max: int) -> float:

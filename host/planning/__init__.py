@@ -2,7 +2,7 @@
 
 Usage (for the optimisers, the plan pipeline and the executor)::
 
-    from host.planning import (
+    from dockctl.host.planning import (
         load_mechanism, load_scenario, Pose, Evaluator, PlannerOptions, TrajectoryProblem,
         verify, fit_to_limits, time_scale_factor, scale_time,
     )
@@ -33,7 +33,7 @@ stroke usage in [0, 1]; ``Difficulty.N_ACT_JACOBIAN`` for the paper-style 1/cos 
 G columns: position, velocity, accel, jerk (max ratio to limit - 1) and T_total/t_max - 1.
 """
 
-from host.planning.constraints import (
+from dockctl.host.planning.constraints import (
     LimitCheck,
     Verification,
     fit_to_limits,
@@ -41,7 +41,7 @@ from host.planning.constraints import (
     time_scale_factor,
     verify,
 )
-from host.planning.kinematics import (
+from dockctl.host.planning.kinematics import (
     check_move_reachable,
     check_reachable,
     condition_number,
@@ -51,7 +51,7 @@ from host.planning.kinematics import (
     jacobian,
     travel_mm_deg,
 )
-from host.planning.mechanism import (
+from dockctl.host.planning.mechanism import (
     DEFAULT_MECHANISM_PATH,
     JOINT_NAMES,
     JOINT_UNITS,
@@ -60,17 +60,17 @@ from host.planning.mechanism import (
     Mechanism,
     load_mechanism,
 )
-from host.planning.objectives import OBJECTIVE_NAMES, Difficulty
-from host.planning.pose import POSE_FIELDS, Pose
-from host.planning.problem import (
+from dockctl.host.planning.objectives import OBJECTIVE_NAMES, Difficulty
+from dockctl.host.planning.pose import POSE_FIELDS, Pose
+from dockctl.host.planning.problem import (
     CONSTRAINT_NAMES,
     Evaluation,
     Evaluator,
     PlannerOptions,
     TrajectoryProblem,
 )
-from host.planning.scenario import Scenario, load_scenario
-from host.planning.trajectory import Layout, Trajectory, decode, scale_time
+from dockctl.host.planning.scenario import Scenario, load_scenario
+from dockctl.host.planning.trajectory import Layout, Trajectory, decode, scale_time
 
 __all__ = [
     "CONSTRAINT_NAMES",

@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from host.errors import ConfigError
+from dockctl.host.errors import ConfigError
 
 
 def _one_line(message: str) -> str:

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
-from host.errors import PlanningError, ReachError
-from host.planning.mechanism import JOINT_NAMES, JOINT_UNITS
+from dockctl.host.errors import PlanningError, ReachError
+from dockctl.host.planning.mechanism import JOINT_NAMES, JOINT_UNITS
 
 #: Tolerance on the position extrema of a time-optimal profile (mm or deg).
 POSITION_TOLERANCE = 1e-9

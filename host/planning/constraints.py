@@ -13,9 +13,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from host.errors import InputError, PlanningError, ReachError
-from host.planning.mechanism import JOINT_NAMES
-from host.planning.trajectory import Trajectory
+from dockctl.host.errors import InputError, PlanningError, ReachError
+from dockctl.host.planning.mechanism import JOINT_NAMES
+from dockctl.host.planning.trajectory import Trajectory
 
 MAX_VERIFY_PERIOD_S = 0.001
 LIMIT_KINDS = ("position", "velocity", "accel", "jerk")

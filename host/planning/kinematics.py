@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from host.errors import ReachError
-from host.planning.mechanism import JOINT_NAMES, Mechanism
+from dockctl.host.errors import ReachError
+from dockctl.host.planning.mechanism import JOINT_NAMES, Mechanism
 
 DEG = np.pi / 180.0
 

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from host.errors import ConfigError, InputError
-from host.planning._yaml import Section, load_yaml_mapping
-from host.planning.pose import POSE_FIELDS, Pose
+from dockctl.host.errors import ConfigError, InputError
+from dockctl.host.planning._yaml import Section, load_yaml_mapping
+from dockctl.host.planning.pose import POSE_FIELDS, Pose
 
 DEFAULT_MECHANISM_PATH = Path(__file__).resolve().parents[2] / "configs" / "mechanism.yaml"
 """The shipped default platform (paper Table 4 strokes)."""

@@ -19,7 +19,7 @@ import enum
 
 import numpy as np
 
-from host.planning.kinematics import DEG
+from dockctl.host.planning.kinematics import DEG
 
 
 class Difficulty(enum.Enum):

@@ -20,12 +20,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from host.errors import InputError
-from host.planning.mechanism import JOINT_NAMES, JOINT_UNITS
-from host.planning.pose import POSE_FIELDS, Pose
+from dockctl.host.errors import InputError
+from dockctl.host.planning.mechanism import JOINT_NAMES, JOINT_UNITS
+from dockctl.host.planning.pose import POSE_FIELDS, Pose
 
 if TYPE_CHECKING:  # the loader must stay light: no optimiser imports for load_plan
-    from host.planning.plan import PlanResult, VerifiedPoint
+    from dockctl.host.planning.plan import PlanResult, VerifiedPoint
 
 PROFILE_FILE = "profile.csv"
 PLAN_FILE = "plan.json"

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from host.errors import InputError, PlanningError, ReachError
-from host.optimise import (
+from dockctl.host.errors import InputError, PlanningError, ReachError
+from dockctl.host.optimise import (
     DEFAULT_ITERATIONS,
     DEFAULT_POPULATION,
     DEFAULT_WEIGHTS,
@@ -29,14 +29,14 @@ from host.optimise import (
     normalised_scores,
     run,
 )
-from host.optimise.base import ProgressFn
-from host.planning.bound import TimeBound, time_optimal_bound, time_optimal_profile
-from host.planning.constraints import Verification, fit_to_limits, time_scale_factor
-from host.planning.mechanism import Mechanism
-from host.planning.objectives import jerk_max
-from host.planning.pose import Pose
-from host.planning.problem import Evaluator, PlannerOptions
-from host.planning.trajectory import SHAPE_MIN, Trajectory, scale_time
+from dockctl.host.optimise.base import ProgressFn
+from dockctl.host.planning.bound import TimeBound, time_optimal_bound, time_optimal_profile
+from dockctl.host.planning.constraints import Verification, fit_to_limits, time_scale_factor
+from dockctl.host.planning.mechanism import Mechanism
+from dockctl.host.planning.objectives import jerk_max
+from dockctl.host.planning.pose import Pose
+from dockctl.host.planning.problem import Evaluator, PlannerOptions
+from dockctl.host.planning.trajectory import SHAPE_MIN, Trajectory, scale_time
 
 logger = logging.getLogger(__name__)
 

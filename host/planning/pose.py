@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from host.errors import InputError
+from dockctl.host.errors import InputError
 
 POSE_FIELDS = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
 """Order of the six pose numbers everywhere (arrays, CLI, YAML, CSV)."""

@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from host.errors import ConfigError, InputError
-from host.planning._yaml import Section, load_yaml_mapping
-from host.planning.pose import Pose
+from dockctl.host.errors import ConfigError, InputError
+from dockctl.host.planning._yaml import Section, load_yaml_mapping
+from dockctl.host.planning.pose import Pose
 
 
 @dataclass(frozen=True)

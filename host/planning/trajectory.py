@@ -20,10 +20,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from host.errors import InputError
-from host.planning import bspline
-from host.planning.kinematics import inverse_jets
-from host.planning.mechanism import Mechanism
+from dockctl.host.errors import InputError
+from dockctl.host.planning import bspline
+from dockctl.host.planning.kinematics import inverse_jets
+from dockctl.host.planning.mechanism import Mechanism
 
 DEFAULT_N_FREE = 5
 SHAPE_MIN = 1e-3

@@ -2,7 +2,7 @@
 
 Writing (the executor's side)::
 
-    from host.recording import (Direction, EventKind, RecordingMetadata,
+    from dockctl.host.recording import (Direction, EventKind, RecordingMetadata,
                                 default_recording_path, open_recording)
 
     path = args.record or default_recording_path("dock")          # recordings/<UTC>-dock.mcap
@@ -44,27 +44,27 @@ Contract:
 
 Reading::
 
-    from host.recording import read_recording
+    from dockctl.host.recording import read_recording
     recording = read_recording("run.mcap")      # -> Recording; InputError if missing/not MCAP
     recording.salvaged, recording.messages_read, recording.feedback.positions  # (N, 8)
 
-    from host.recording.analysis import recorded_profile   # for ``replay --execute``
+    from dockctl.host.recording.analysis import recorded_profile   # for ``replay --execute``
     t_s, positions = recorded_profile(recording)           # motion time from 0, (N, 8)
 """
 
 from __future__ import annotations
 
-from host.recording.channels import (
+from dockctl.host.recording.channels import (
     JOINT_FIELDS,
     JOINT_NAMES,
     POSE_FIELDS,
     Direction,
     EventKind,
 )
-from host.recording.errors import RecordingError
-from host.recording.listener import RecordingListener
-from host.recording.metadata import RecordingMetadata, default_recording_path
-from host.recording.reader import (
+from dockctl.host.recording.errors import RecordingError
+from dockctl.host.recording.listener import RecordingListener
+from dockctl.host.recording.metadata import RecordingMetadata, default_recording_path
+from dockctl.host.recording.reader import (
     FeedbackSeries,
     PoseSeries,
     RecordedEvent,
@@ -73,7 +73,7 @@ from host.recording.reader import (
     SetpointSeries,
     read_recording,
 )
-from host.recording.writer import Recorder, RecordingSummary, open_recording
+from dockctl.host.recording.writer import Recorder, RecordingSummary, open_recording
 
 __all__ = [
     "JOINT_FIELDS",

@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from host.recording.channels import JOINT_FIELDS
-from host.recording.errors import RecordingError
-from host.recording.reader import RecordedEvent, Recording
+from dockctl.host.recording.channels import JOINT_FIELDS
+from dockctl.host.recording.errors import RecordingError
+from dockctl.host.recording.reader import RecordedEvent, Recording
 
 
 @dataclasses.dataclass(frozen=True)

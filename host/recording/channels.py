@@ -183,7 +183,7 @@ def scene_update_schema_text() -> str:
     Returns:
         The contents of ``host/recording/schemas/foxglove.SceneUpdate.json``.
     """
-    path = resources.files("host.recording") / "schemas" / f"{SCENE_SCHEMA_NAME}.json"
+    path = resources.files("dockctl.host.recording") / "schemas" / f"{SCENE_SCHEMA_NAME}.json"
     return path.read_text(encoding="utf-8")
 
 

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from host.recording import channels as ch
+from dockctl.host.recording import channels as ch
 
 BOOL = ("false", "true")  # JSON spelling of False, True
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from host.errors import InputError
+from dockctl.host.errors import InputError
 
 
 class RecordingError(InputError):

@@ -12,8 +12,8 @@ import time
 
 import can
 
-from host.recording.channels import Direction
-from host.recording.writer import Recorder
+from dockctl.host.recording.channels import Direction
+from dockctl.host.recording.writer import Recorder
 
 
 class RecordingListener(can.Listener):

@@ -11,9 +11,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from host import __version__
-from host.recording.encode import dumps
-from host.recording.errors import RecordingError
+from dockctl.host import __version__
+from dockctl.host.recording.encode import dumps
+from dockctl.host.recording.errors import RecordingError
 
 DEFAULT_DIRECTORY = Path("recordings")
 
@@ -27,7 +27,7 @@ class RecordingMetadata:
         config: the effective configuration (a mapping or a dataclass), stored as record
             ``config`` with one JSON-encoded value per top-level key.
         command_line: argv of the command; defaults to ``sys.argv``.
-        version: dockctl version; defaults to ``host.__version__``.
+        version: dockctl version; defaults to ``dockctl.host.__version__``.
         notes: further key/values for the ``dockctl`` record (e.g. scenario name, backend).
     """
 

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from host.recording.analysis import motion_start_host_s, tracking, window_mask
-from host.recording.channels import JOINT_FIELDS
-from host.recording.errors import RecordingError
-from host.recording.reader import Recording
+from dockctl.host.recording.analysis import motion_start_host_s, tracking, window_mask
+from dockctl.host.recording.channels import JOINT_FIELDS
+from dockctl.host.recording.errors import RecordingError
+from dockctl.host.recording.reader import Recording
 
 
 def _widen_flat(ax, values: np.ndarray) -> None:

@@ -21,9 +21,9 @@ from mcap.exceptions import InvalidMagic, McapError
 from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from host.recording import channels as ch
-from host.recording.chunks import chunk_records
-from host.recording.errors import RecordingError
+from dockctl.host.recording import channels as ch
+from dockctl.host.recording.chunks import chunk_records
+from dockctl.host.recording.errors import RecordingError
 
 try:  # chunk decompression errors are not McapErrors
     from zstandard import ZstdError

@@ -31,11 +31,11 @@ from typing import Any
 import can
 from mcap.writer import CompressionType, Writer
 
-from host.recording import channels as ch
-from host.recording import encode as enc
-from host.recording.errors import RecordingError
-from host.recording.metadata import RecordingMetadata
-from host.recording.scene import scene_update
+from dockctl.host.recording import channels as ch
+from dockctl.host.recording import encode as enc
+from dockctl.host.recording.errors import RecordingError
+from dockctl.host.recording.metadata import RecordingMetadata
+from dockctl.host.recording.scene import scene_update
 
 logger = logging.getLogger(__name__)
 

@@ -22,7 +22,7 @@ from typing import Any
 import can
 from can import util
 
-from host.errors import BusError, InputError
+from dockctl.host.errors import BusError, InputError
 
 logger = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ from collections.abc import Callable
 import can
 import canopen
 
-from host.errors import BusError
+from dockctl.host.errors import BusError
 
 logger = logging.getLogger(__name__)
 

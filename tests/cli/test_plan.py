@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import host.cli
-from host.cli import main
-from host.planning.mechanism import load_mechanism
-from host.planning.output import PROFILE_HEADER, REQUIRED_KEYS, load_plan
+import dockctl.host.cli
+from dockctl.host.cli import main
+from dockctl.host.planning.mechanism import load_mechanism
+from dockctl.host.planning.output import PROFILE_HEADER, REQUIRED_KEYS, load_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "configs" / "scenarios" / "demo.yaml"
@@ -21,14 +21,14 @@ SMALL = ["--population", "16", "--iterations", "6", "--t-max-s", "80"]
 @pytest.fixture(autouse=True)
 def _no_plugins(monkeypatch):
     """Only host's own verbs: these tests must not depend on other packages' plugins."""
-    monkeypatch.setattr(host.cli, "entry_points", lambda group: [])
+    monkeypatch.setattr(dockctl.host.cli, "entry_points", lambda group: [])
 
 
 @pytest.fixture(scope="module")
 def planned(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("plan") / "demo"
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(host.cli, "entry_points", lambda group: [])
+        mp.setattr(dockctl.host.cli, "entry_points", lambda group: [])
         code = main(["plan", "--scenario", str(DEMO), "--out", str(out), "--seed", "3", *SMALL])
     assert code == 0
     return out

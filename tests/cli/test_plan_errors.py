@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pytest
 
-import host.cli
-from host.cli import main
-from host.errors import InputError
-from host.planning import output
-from host.planning.output import load_plan
+import dockctl.host.cli
+from dockctl.host.cli import main
+from dockctl.host.errors import InputError
+from dockctl.host.planning import output
+from dockctl.host.planning.output import load_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "configs" / "scenarios" / "demo.yaml"
@@ -26,7 +26,7 @@ SMALL = ["--population", "8", "--iterations", "2", "--t-max-s", "60"]
 @pytest.fixture(autouse=True)
 def _no_plugins(monkeypatch):
     """Only host's own verbs: these tests must not depend on other packages' plugins."""
-    monkeypatch.setattr(host.cli, "entry_points", lambda group: [])
+    monkeypatch.setattr(dockctl.host.cli, "entry_points", lambda group: [])
 
 
 def _bad_yaml(tmp: Path) -> list[str]:
@@ -82,7 +82,7 @@ def test_unreachable_names_the_joint(tmp_path: Path, capsys) -> None:
 
 
 def test_console_script_exit_code(tmp_path: Path) -> None:
-    script = ("import sys, host.cli as c; c.entry_points = lambda group: []; "
+    script = ("import sys, dockctl.host.cli as c; c.entry_points = lambda group: []; "
               "sys.exit(c.main(sys.argv[1:]))")
     proc = subprocess.run(
         [sys.executable, "-c", script, "plan", "--scenario", str(DEMO), "--algorithm", "pso",

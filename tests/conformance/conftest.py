@@ -9,8 +9,8 @@ import pytest
 from canopen.profiles.p402 import BaseNode402
 from spec_wire import Wire, make_node
 
-from virtual_axes.config import config_from_dict
-from virtual_axes.drive_set import DriveSet
+from dockctl.virtual_axes.config import config_from_dict
+from dockctl.virtual_axes.drive_set import DriveSet
 
 #: J1 starts 3 mm above its home switch edge (0 mm, positive switch): homing stays short.
 CONFIG = {"axes": {"J1": {"initial_position_mm": 3.0}, "J4": {"initial_position_deg": 1.0}}}

@@ -17,11 +17,11 @@ import can
 import canopen
 from canopen.profiles.p402 import BaseNode402
 
-import protocol as p
-from protocol import EDS_PATH, cia402
-from protocol import objects as od
-from protocol.sdo import SdoRequest, SdoRequestKind, SdoResponse, SdoResponseKind
-from virtual_axes.drive_set import DriveSet
+from dockctl import protocol as p
+from dockctl.protocol import EDS_PATH, cia402
+from dockctl.protocol import objects as od
+from dockctl.protocol.sdo import SdoRequest, SdoRequestKind, SdoResponse, SdoResponseKind
+from dockctl.virtual_axes.drive_set import DriveSet
 
 NODE = 1
 IP = p.OpMode.INTERPOLATED_POSITION

@@ -16,9 +16,9 @@ import pytest
 from canopen.profiles.p402 import BaseNode402
 from spec_wire import stream
 
-import protocol as p
-from protocol import EDS_PATH, cia402
-from protocol import objects as od
+from dockctl import protocol as p
+from dockctl.protocol import EDS_PATH, cia402
+from dockctl.protocol import objects as od
 
 pytestmark = pytest.mark.multiprocess
 
@@ -49,7 +49,7 @@ def udp_axes(tmp_path: Path):
             [
                 sys.executable,
                 "-m",
-                "virtual_axes",
+                "dockctl.virtual_axes",
                 "--interface",
                 "udp_multicast",
                 "--channel",

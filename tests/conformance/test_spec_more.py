@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from spec_wire import NODE, Wire, control, emcys, enable, position
 
-import protocol as p
-from protocol import cia402
-from protocol import objects as od
+from dockctl import protocol as p
+from dockctl.protocol import cia402
+from dockctl.protocol import objects as od
 
 
 def test_nmt_stop_is_an_abort_connection_event(wire: Wire) -> None:

@@ -9,9 +9,9 @@ import struct
 import can
 from spec_wire import NODE, Wire, control, emcys, enable, position
 
-import protocol as p
-from protocol import cia402
-from protocol import objects as od
+from dockctl import protocol as p
+from dockctl.protocol import cia402
+from dockctl.protocol import objects as od
 
 
 # --------------------------------------------------------------------------- NMT, boot, TPDOs
@@ -231,7 +231,7 @@ LIVE_SUBS = {
 
 def test_every_eds_object_reads_back_its_default(wire: Wire) -> None:
     """Each object of the EDS exists on the drive with the EDS default (J1 is linear)."""
-    from protocol.od_table import OBJECTS, DataType
+    from dockctl.protocol.od_table import OBJECTS, DataType
 
     wrong = []
     for obj in OBJECTS:

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from spec_wire import IP, NODE, TICKS_PER_SLOT, Wire, control, emcys, enable, position, start_stream
 
-import protocol as p
-from protocol import cia402
-from protocol import objects as od
+from dockctl import protocol as p
+from dockctl.protocol import cia402
+from dockctl.protocol import objects as od
 
 
 # --------------------------------------------------------------------------- the stream

@@ -13,10 +13,10 @@ import pytest
 from canopen.profiles.p402 import BaseNode402
 from spec_wire import make_node, stream, wait_for
 
-import protocol as p
-from protocol import cia402
-from protocol import objects as od
-from protocol.scaling import KYCT125_SCALING
+from dockctl import protocol as p
+from dockctl.protocol import cia402
+from dockctl.protocol import objects as od
+from dockctl.protocol.scaling import KYCT125_SCALING
 
 FEEDBACK_QUANTUM_COUNTS = 10  # 10 µm grating
 

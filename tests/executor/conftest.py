@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from host.executor.config import load_machine_config
-from host.executor.operations import home
-from host.planning import load_mechanism
+from dockctl.host.executor.config import load_machine_config
+from dockctl.host.executor.operations import home
+from dockctl.host.planning import load_mechanism
 
 from executor_rig import open_session  # tests/executor/executor_rig.py
 

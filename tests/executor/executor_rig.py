@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from host.executor.session import Session
-from host.recording import RecordingMetadata, open_recording
-from host.transport.bus import BusConfig
+from dockctl.host.executor.session import Session
+from dockctl.host.recording import RecordingMetadata, open_recording
+from dockctl.host.transport.bus import BusConfig
 
 HERE = Path(__file__).resolve().parent
 NEAR_ZERO = HERE / "drives-near-zero.yaml"

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from host.cli import main
-from host.planning import inverse, load_mechanism
-from host.recording import read_recording
+from dockctl.host.cli import main
+from dockctl.host.planning import inverse, load_mechanism
+from dockctl.host.recording import read_recording
 
 NEAR_ZERO = str(Path(__file__).resolve().parent / "drives-near-zero.yaml")
 FAST = ["--select", "fastest", "--population", "24", "--iterations", "15",

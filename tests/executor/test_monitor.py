@@ -6,11 +6,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from host.devices.drive import Feedback
-from host.devices.state import Machine
-from host.executor.config import load_machine_config
-from host.executor.safety import Safety, StreamMonitor
-from host.planning import load_mechanism
+from dockctl.host.devices.drive import Feedback
+from dockctl.host.devices.state import Machine
+from dockctl.host.executor.config import load_machine_config
+from dockctl.host.executor.safety import Safety, StreamMonitor
+from dockctl.host.planning import load_mechanism
 
 
 class _Link:

@@ -12,19 +12,19 @@ import time
 import numpy as np
 import pytest
 
-from protocol.cia402 import State
-from host.devices.state import MachineState
-from host.errors import MotionAborted
-from host.executor.operations import (
+from dockctl.protocol.cia402 import State
+from dockctl.host.devices.state import MachineState
+from dockctl.host.errors import MotionAborted
+from dockctl.host.executor.operations import (
     check_final_pose,
     jog_pose,
     measured_pose,
     pose_line_profile,
     run_stream,
 )
-from host.planning import Pose, inverse
-from host.planning.mechanism import JOINT_NAMES
-from host.recording import read_recording
+from dockctl.host.planning import Pose, inverse
+from dockctl.host.planning.mechanism import JOINT_NAMES
+from dockctl.host.recording import read_recording
 
 from executor_rig import open_session
 
@@ -182,7 +182,7 @@ def test_jog_refused_before_homing(tmp_path, mech, machine_cfg):
 
 
 def test_failed_homing_names_the_joint_and_leaves_it_unhomed(tmp_path, mech, machine_cfg):
-    from host.executor.operations import home
+    from dockctl.host.executor.operations import home
 
     session, rec = open_session(tmp_path, mech, machine_cfg)
     try:
@@ -220,7 +220,7 @@ def test_limit_switch_trips_and_unhomes(homed):
 def _machine_with_park(tmp_path, park):
     from pathlib import Path
 
-    from host.executor.config import load_machine_config
+    from dockctl.host.executor.config import load_machine_config
 
     text = (Path(__file__).resolve().parents[2] / "configs" / "machine.yaml").read_text()
     text = text.replace("  # park_pose: [478.0, 143.0, 1220.0, 0.0, 0.0, 0.0]",
@@ -231,7 +231,7 @@ def _machine_with_park(tmp_path, park):
 
 
 def test_homing_parks_at_the_configured_pose(tmp_path, mech):
-    from host.executor.operations import home
+    from dockctl.host.executor.operations import home
 
     park = [479.0, 143.5, 1216.0, 0.0, 0.05, 0.5]
     cfg = _machine_with_park(tmp_path, park)
@@ -255,8 +255,8 @@ def test_homing_parks_at_the_configured_pose(tmp_path, mech):
 
 
 def test_unreachable_park_pose_is_refused_before_homing(tmp_path, mech):
-    from host.errors import ReachError
-    from host.executor.operations import home
+    from dockctl.host.errors import ReachError
+    from dockctl.host.executor.operations import home
 
     cfg = _machine_with_park(tmp_path, [478.0, 143.0, 1300.0, 0.0, 0.0, 0.0])
     session, rec = open_session(tmp_path, mech, cfg)

@@ -24,11 +24,11 @@ import can
 import numpy as np
 import pytest
 
-from host.transport.bus import LOCAL_GROUP
-from protocol.errors import DecodeError
-from protocol.frames import Emcy, Heartbeat
-from protocol.pdo import FeedbackPdo
-from protocol.scaling import KYCT125_SCALING, KYCT140_SCALING
+from dockctl.host.transport.bus import LOCAL_GROUP
+from dockctl.protocol.errors import DecodeError
+from dockctl.protocol.frames import Emcy, Heartbeat
+from dockctl.protocol.pdo import FeedbackPdo
+from dockctl.protocol.scaling import KYCT125_SCALING, KYCT140_SCALING
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
@@ -38,7 +38,7 @@ NEAR_ZERO = ROOT / "tests" / "executor" / "drives-near-zero.yaml"
 AT_HOME = HERE / "drives-at-home.yaml"
 PORT_LO, PORT_HI = 43200, 60000
 SCALINGS = [KYCT140_SCALING if j in (3, 7) else KYCT125_SCALING for j in range(8)]
-DOCKCTL = [sys.executable, "-m", "host"]
+DOCKCTL = [sys.executable, "-m", "dockctl.host"]
 #: a small, quick planner run (the brief's figures)
 PLAN_FAST = ["--select", "fastest", "--population", "30", "--iterations", "20"]
 
@@ -250,7 +250,7 @@ def run_dockctl(argv: list[str], out_dir: Path, name: str, timeout_s: float) -> 
 
 
 class VirtualAxes:
-    """``python -m virtual_axes`` on its own port; ``ensure()`` (re)starts it, ``homed`` says
+    """``python -m dockctl.virtual_axes`` on its own port; ``ensure()`` (re)starts it, ``homed`` says
     whether a dock has homed this process's drives yet."""
 
     def __init__(self, out_dir: Path, config: Path = AT_HOME) -> None:
@@ -271,7 +271,7 @@ class VirtualAxes:
         self.homed = False
         self.touched = False
         self.starts += 1
-        self.proc = Proc([sys.executable, "-m", "virtual_axes", "--interface", "udp_multicast",
+        self.proc = Proc([sys.executable, "-m", "dockctl.virtual_axes", "--interface", "udp_multicast",
                           "--channel", LOCAL_GROUP, "--port", str(self.port),
                           "--config", str(self.config)], self.out_dir, f"axes{self.starts}")
         self.proc.wait_for_stderr("virtual-axes: 8 drives", 20.0)
@@ -380,13 +380,13 @@ def stream_slots(rec) -> int:
 
 # ---- poses and goals ----------------------------------------------------------------------
 def pose_of(mech, joints) -> np.ndarray:
-    from host.planning import forward
+    from dockctl.host.planning import forward
 
     return np.asarray(forward(mech, np.asarray(joints, dtype=float)).poses, dtype=float)
 
 
 def ik(mech, pose) -> np.ndarray:
-    from host.planning import inverse
+    from dockctl.host.planning import inverse
 
     return np.asarray(inverse(mech, np.asarray(pose, dtype=float)[None, :])[0], dtype=float)
 

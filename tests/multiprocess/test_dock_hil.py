@@ -1,4 +1,4 @@
-"""Hardware-in-loop across processes: ``python -m virtual_axes`` in process A (this module's
+"""Hardware-in-loop across processes: ``python -m dockctl.virtual_axes`` in process A (this module's
 own, on its own udp_multicast port, interface-local group only), ``dockctl dock --home`` in
 process B, then in further processes: ``dockctl status``, a second dock, ``dockctl replay
 --execute`` of the first dock, and ``dockctl status`` asked while a dock runs.
@@ -32,8 +32,8 @@ from mp_rig import (
     within,
 )
 
-from host.planning import load_mechanism
-from host.recording import read_recording
+from dockctl.host.planning import load_mechanism
+from dockctl.host.recording import read_recording
 
 pytestmark = pytest.mark.multiprocess
 

@@ -28,8 +28,8 @@ from mp_rig import (
     stopped_after_reset,
 )
 
-from host.planning import load_mechanism
-from host.recording import read_recording
+from dockctl.host.planning import load_mechanism
+from dockctl.host.recording import read_recording
 
 pytestmark = pytest.mark.multiprocess
 

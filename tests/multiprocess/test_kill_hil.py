@@ -24,8 +24,8 @@ from mp_rig import (
     stream_start_s,
 )
 
-from host.planning import load_mechanism
-from host.recording import read_recording
+from dockctl.host.planning import load_mechanism
+from dockctl.host.recording import read_recording
 
 pytestmark = pytest.mark.multiprocess
 

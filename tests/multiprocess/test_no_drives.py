@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from mp_rig import PLAN_FAST, bus_args, goal_arg, pose_of, run_dockctl, unique_port
 
-from host.planning import load_mechanism
-from host.recording import read_recording
+from dockctl.host.planning import load_mechanism
+from dockctl.host.recording import read_recording
 
 pytestmark = pytest.mark.multiprocess
 

@@ -27,8 +27,8 @@ from mp_rig import (
     within,
 )
 
-from host.planning import load_mechanism
-from host.recording import read_recording
+from dockctl.host.planning import load_mechanism
+from dockctl.host.recording import read_recording
 
 pytestmark = pytest.mark.multiprocess
 

@@ -7,10 +7,10 @@ import pytest
 from pymoo.indicators.igd import IGD
 from pymoo.problems import get_problem
 
-from host.optimise import AlgorithmName, BoxProblem, make_algorithm, run
-from host.optimise.archive import Archive, non_dominated_mask
-from host.optimise.lcssa import levy_steps, mantegna_sigma_u, selection_probability
-from host.optimise.ssa import c1_coefficient
+from dockctl.host.optimise import AlgorithmName, BoxProblem, make_algorithm, run
+from dockctl.host.optimise.archive import Archive, non_dominated_mask
+from dockctl.host.optimise.lcssa import levy_steps, mantegna_sigma_u, selection_probability
+from dockctl.host.optimise.ssa import c1_coefficient
 
 NAMES = [a.value for a in AlgorithmName]
 

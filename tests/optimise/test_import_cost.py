@@ -10,7 +10,7 @@ HEAVY = ("pymoo.algorithms", "matplotlib", "rich.progress", "scipy.interpolate",
 
 
 def test_cli_plan_and_loader_import_light() -> None:
-    code = ("import sys, host.cli.plan, host.planning.output; "
+    code = ("import sys, dockctl.host.cli.plan, dockctl.host.planning.output; "
             f"print([m for m in {HEAVY!r} if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60, check=True).stdout.strip()

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from host.errors import InputError, ReachError
-from host.planning import Evaluator, PlannerOptions, load_mechanism, load_scenario, scale_time
-from host.planning.bound import time_optimal_bound
-from host.planning.plan import plan, seed_population, verify_point
+from dockctl.host.errors import InputError, ReachError
+from dockctl.host.planning import Evaluator, PlannerOptions, load_mechanism, load_scenario, scale_time
+from dockctl.host.planning.bound import time_optimal_bound
+from dockctl.host.planning.plan import plan, seed_population, verify_point
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from host.errors import ReachError
-from host.optimise import average_optimal_index, normalised_scores
-from host.planning.bound import joint_time_optimal_s, time_optimal_bound
+from dockctl.host.errors import ReachError
+from dockctl.host.optimise import average_optimal_index, normalised_scores
+from dockctl.host.planning.bound import joint_time_optimal_s, time_optimal_bound
 
 LIMITS = np.array([[100.0] * 8, [20.0] * 8, [11.0] * 8, [9.0] * 8])
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from host.planning import load_mechanism, load_scenario
+from dockctl.host.planning import load_mechanism, load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import BSpline
 
-from host.planning import bspline
+from dockctl.host.planning import bspline
 
 
 def _reference(knots: np.ndarray, ctrl: np.ndarray, t: np.ndarray, k: int) -> np.ndarray:

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from host.errors import ConfigError
-from host.planning import Axis, load_mechanism, load_scenario
+from dockctl.host.errors import ConfigError
+from dockctl.host.planning import Axis, load_mechanism, load_scenario
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 

@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from host.errors import InputError, PlanningError, ReachError
-from host.planning import (
+from dockctl.host.errors import InputError, PlanningError, ReachError
+from dockctl.host.planning import (
     Evaluator,
     Trajectory,
     fit_to_limits,

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from host.errors import ReachError
-from host.planning import (
+from dockctl.host.errors import ReachError
+from dockctl.host.planning import (
     Evaluator,
     Pose,
     check_reachable,
@@ -159,7 +159,7 @@ def test_inverse_jets_match_finite_differences(mech) -> None:
 
 
 def test_pose_rejects_nan() -> None:
-    from host.errors import InputError
+    from dockctl.host.errors import InputError
 
     with pytest.raises(InputError, match="finite"):
         Pose(1, 2, 3, 4, float("nan"), 6)
@@ -168,7 +168,7 @@ def test_pose_rejects_nan() -> None:
 
 
 def test_packed_jets_equal_general_jets(paper_mech) -> None:
-    from host.planning.kinematics import joint_jets_packed
+    from dockctl.host.planning.kinematics import joint_jets_packed
 
     rng = np.random.default_rng(11)
     base = np.array([478, 143, 1215, 1.0, 3.0, 5.0])

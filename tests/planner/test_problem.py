@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from host.planning import (
+from dockctl.host.planning import (
     Difficulty,
     Evaluator,
     PlannerOptions,

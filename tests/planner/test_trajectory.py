@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from host.errors import InputError
-from host.planning import Evaluator, Layout, PlannerOptions, decode, scale_time
-from host.planning.trajectory import control_points
+from dockctl.host.errors import InputError
+from dockctl.host.planning import Evaluator, Layout, PlannerOptions, decode, scale_time
+from dockctl.host.planning.trajectory import control_points
 
 
 def test_layout_sizes() -> None:

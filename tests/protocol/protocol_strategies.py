@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from hypothesis import strategies as st
 
-import protocol as p
-from protocol.cia402 import STATE_BITS_MASK
-from protocol.sdo import SdoRequestKind, SdoResponseKind
+from dockctl import protocol as p
+from dockctl.protocol.cia402 import STATE_BITS_MASK
+from dockctl.protocol.sdo import SdoRequestKind, SdoResponseKind
 
 node_ids = st.integers(1, 127)
 u8 = st.integers(0, 0xFF)

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from protocol_strategies import i32, statuswords, u16, u32
 
-import protocol as p
-from protocol.eds import EDS_PATH
+from dockctl import protocol as p
+from dockctl.protocol.eds import EDS_PATH
 
 
 @pytest.fixture(scope="module")

@@ -7,10 +7,10 @@ from canopen.profiles.p402 import Homing, OperationMode, State402
 from hypothesis import given
 from hypothesis import strategies as st
 
-from protocol import cia402 as c
-from protocol import objects as od
-from protocol.cia402 import Command, HomingStatus, OpMode, State
-from protocol.errors import DecodeError, EncodeError
+from dockctl.protocol import cia402 as c
+from dockctl.protocol import objects as od
+from dockctl.protocol.cia402 import Command, HomingStatus, OpMode, State
+from dockctl.protocol.errors import DecodeError, EncodeError
 
 
 @pytest.mark.parametrize("state", list(State))

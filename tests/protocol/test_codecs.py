@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from protocol_strategies import MESSAGES, messages
 
-import protocol as p
-from protocol.errors import DecodeError, EncodeError
+from dockctl import protocol as p
+from dockctl.protocol.errors import DecodeError, EncodeError
 
 
 def test_every_message_type_has_a_strategy() -> None:

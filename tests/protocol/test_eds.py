@@ -7,11 +7,11 @@ from pathlib import Path
 import canopen
 import pytest
 
-import protocol
-from protocol import objects as od
-from protocol import pdo
-from protocol.eds import EDS_PATH, markdown_object_table, render
-from protocol.od_table import OBJECTS
+from dockctl import protocol
+from dockctl.protocol import objects as od
+from dockctl.protocol import pdo
+from dockctl.protocol.eds import EDS_PATH, markdown_object_table, render
+from dockctl.protocol.od_table import OBJECTS
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "protocol.md"
 
@@ -63,7 +63,7 @@ def dictionary() -> canopen.ObjectDictionary:
 
 
 def test_shipped_eds_is_generated_from_the_table() -> None:
-    assert EDS_PATH.read_text(encoding="utf-8") == render(), "run: python -m protocol"
+    assert EDS_PATH.read_text(encoding="utf-8") == render(), "run: python -m dockctl.protocol"
 
 
 def test_eds_is_package_data() -> None:

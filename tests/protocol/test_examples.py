@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-import protocol as p
-from protocol import cia402 as c
-from protocol.sdo import SdoRequestKind, SdoResponseKind
+from dockctl import protocol as p
+from dockctl.protocol import cia402 as c
+from dockctl.protocol.sdo import SdoRequestKind, SdoResponseKind
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "protocol.md"
 S = p.State

@@ -8,9 +8,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from protocol import cobid, scaling, timing
-from protocol.cobid import Function
-from protocol.errors import DecodeError, EncodeError, ScalingError
+from dockctl.protocol import cobid, scaling, timing
+from dockctl.protocol.cobid import Function
+from dockctl.protocol.errors import DecodeError, EncodeError, ScalingError
 
 
 def test_kyct125_count_is_one_micrometre() -> None:

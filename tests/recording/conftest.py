@@ -23,9 +23,8 @@ def synthetic(tmp_path: Path) -> Callable[..., Path]:
 
 @pytest.fixture(autouse=True)
 def _only_replay_commands(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Run ``host.cli.main`` with just the replay/compare verbs: other verbs and plugins are
+    """Run ``dockctl.host.cli.main`` with just the replay/compare verbs: other verbs and plugins are
     other people's work in progress and must not break these tests."""
-    import host.cli
-
-    monkeypatch.setattr(host.cli, "COMMAND_MODULES", ("host.cli.replay",), raising=False)
-    monkeypatch.setattr(host.cli, "entry_points", lambda group: [], raising=False)
+    import dockctl.host.cli
+    monkeypatch.setattr(dockctl.host.cli, "COMMAND_MODULES", ("dockctl.host.cli.replay",), raising=False)
+    monkeypatch.setattr(dockctl.host.cli, "entry_points", lambda group: [], raising=False)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import can
 
-from host.recording import Direction, EventKind, RecordingMetadata, open_recording
+from dockctl.host.recording import Direction, EventKind, RecordingMetadata, open_recording
 
 RATE_HZ = 250.0
 T0_HOST_S = 1000.0  # host monotonic time of motion_time_s = 0 in the synthetic runs

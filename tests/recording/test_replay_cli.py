@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from recording_helpers import OFFSET, RATE_HZ, SINE_AMPLITUDE_MM, SINE_JOINT, error_at, setpoint_at
 
-from host.cli import main
-from host.recording import JOINT_FIELDS
+from dockctl.host.cli import main
+from dockctl.host.recording import JOINT_FIELDS
 
 
 def _run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -221,8 +221,8 @@ def test_options_that_would_be_ignored_are_refused(synthetic, capsys, extra, mes
 
 
 def test_recorded_profile_for_execute(synthetic) -> None:
-    from host.recording import read_recording
-    from host.recording.analysis import recorded_profile
+    from dockctl.host.recording import read_recording
+    from dockctl.host.recording.analysis import recorded_profile
 
     rec = read_recording(synthetic(duration_s=1.0))
     t_s, positions = recorded_profile(rec)

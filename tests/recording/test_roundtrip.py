@@ -23,9 +23,9 @@ from recording_helpers import (
     setpoint_at,
 )
 
-from host import __version__
-from host.errors import InputError
-from host.recording import (
+from dockctl.host import __version__
+from dockctl.host.errors import InputError
+from dockctl.host.recording import (
     JOINT_FIELDS,
     Direction,
     EventKind,
@@ -35,7 +35,7 @@ from host.recording import (
     open_recording,
     read_recording,
 )
-from host.recording.channels import channel_schemas
+from dockctl.host.recording.channels import channel_schemas
 
 
 def test_every_channel_round_trips(synthetic) -> None:
@@ -316,7 +316,7 @@ def test_foxglove_check_sees_what_foxglove_refuses() -> None:
 
 
 def test_listener_records_received_frames(tmp_path: Path, virtual_channel: str) -> None:
-    from host.recording import RecordingListener
+    from dockctl.host.recording import RecordingListener
 
     rec = open_recording(tmp_path / "l.mcap", RecordingMetadata(verb="dock"))
     tx_bus = can.Bus(interface="virtual", channel=virtual_channel)

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from host.errors import InputError
-from host.recording import read_recording
+from dockctl.host.errors import InputError
+from dockctl.host.recording import read_recording
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -92,7 +92,7 @@ def test_missing_file_is_input_error(tmp_path: Path) -> None:
 
 _WRITER = """
 import sys, time
-from host.recording import EventKind, RecordingMetadata, open_recording
+from dockctl.host.recording import EventKind, RecordingMetadata, open_recording
 rec = open_recording(sys.argv[1], RecordingMetadata(verb="dock", config={"x": 1}))
 rec.event(EventKind.MOTION, "motion started")
 k = 0
@@ -146,7 +146,7 @@ def test_files_from_other_mcap_writers_are_read(tmp_path: Path, layout: str) -> 
 
     from mcap.writer import CompressionType, Writer
 
-    from host.recording.channels import SETPOINT_SCHEMA
+    from dockctl.host.recording.channels import SETPOINT_SCHEMA
 
     path = tmp_path / f"{layout}.mcap"
     compression = {"lz4": CompressionType.LZ4}.get(layout, CompressionType.NONE)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from recording_helpers import check_schema
 
-from host.recording import read_recording
-from host.recording.channels import SCENE_SCHEMA_NAME, scene_update_schema_text
-from host.recording.scene import pose_quaternion, scene_update
+from dockctl.host.recording import read_recording
+from dockctl.host.recording.channels import SCENE_SCHEMA_NAME, scene_update_schema_text
+from dockctl.host.recording.scene import pose_quaternion, scene_update
 
 
 def _rotate(q: dict, v: np.ndarray) -> np.ndarray:

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from host.cli import main
-from host.recording import read_recording
+from dockctl.host.cli import main
+from dockctl.host.recording import read_recording
 
 SHIPPED = sorted((Path(__file__).resolve().parents[2] / "recordings").glob("*.mcap"))
 

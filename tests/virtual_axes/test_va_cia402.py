@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from protocol.cia402 import State, state_from_statusword, statusword_for
-from virtual_axes.cia402 import StateMachine
+from dockctl.protocol.cia402 import State, state_from_statusword, statusword_for
+from dockctl.virtual_axes.cia402 import StateMachine
 
 SHUTDOWN, SWITCH_ON, ENABLE, DISABLE_VOLTAGE, QUICK_STOP, FAULT_RESET = (
     0x06,

@@ -1,4 +1,4 @@
-"""`python -m virtual_axes` in its own process, talked to over udp_multicast on the
+"""`python -m dockctl.virtual_axes` in its own process, talked to over udp_multicast on the
 interface-local group with a port of this test's own; SIGTERM stops it cleanly."""
 
 from __future__ import annotations
@@ -14,14 +14,14 @@ import time
 import can
 import pytest
 
-from protocol import ESTOP, decode
-from protocol import objects as od
-from protocol.cia402 import OpMode, State, state_from_statusword
-from protocol.emcy import EmcyCode
-from protocol.frames import NmtCommand, NmtCommandSpecifier
-from protocol.pdo import ControlPdo
-from protocol.sdo import SdoRequest, SdoRequestKind, SdoResponse
-from virtual_axes import LOCAL_UDP_GROUP
+from dockctl.protocol import ESTOP, decode
+from dockctl.protocol import objects as od
+from dockctl.protocol.cia402 import OpMode, State, state_from_statusword
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.frames import NmtCommand, NmtCommandSpecifier
+from dockctl.protocol.pdo import ControlPdo
+from dockctl.protocol.sdo import SdoRequest, SdoRequestKind, SdoResponse
+from dockctl.virtual_axes import LOCAL_UDP_GROUP
 
 pytestmark = pytest.mark.multiprocess
 OWN_IDS = (
@@ -49,7 +49,7 @@ def remote_axes(tmp_path):
         [
             sys.executable,
             "-m",
-            "virtual_axes",
+            "dockctl.virtual_axes",
             "--interface",
             "udp_multicast",
             "--channel",
@@ -141,7 +141,7 @@ def test_refuses_a_non_local_group_and_a_missing_port() -> None:
         [
             sys.executable,
             "-m",
-            "virtual_axes",
+            "dockctl.virtual_axes",
             "--interface",
             "udp_multicast",
             "--channel",
@@ -156,7 +156,7 @@ def test_refuses_a_non_local_group_and_a_missing_port() -> None:
     )
     assert result.returncode == 2 and "interface-local" in result.stderr
     result = subprocess.run(
-        [sys.executable, "-m", "virtual_axes", "--interface", "udp_multicast"],
+        [sys.executable, "-m", "dockctl.virtual_axes", "--interface", "udp_multicast"],
         capture_output=True,
         check=False,
         text=True,

@@ -12,10 +12,10 @@ import uuid
 import can
 from va_rig import make_rig
 
-from protocol.cia402 import OpMode
-from protocol.frames import NmtCommand, NmtCommandSpecifier, Sync
-from protocol.pdo import ControlPdo, SetpointFlags, SetpointPdo
-from virtual_axes.drive_set import DriveSet
+from dockctl.protocol.cia402 import OpMode
+from dockctl.protocol.frames import NmtCommand, NmtCommandSpecifier, Sync
+from dockctl.protocol.pdo import ControlPdo, SetpointFlags, SetpointPdo
+from dockctl.virtual_axes.drive_set import DriveSet
 
 NODES = (1, 4)  # a linear and a rotary joint
 SLOTS = 250  # 1 s at 250 Hz

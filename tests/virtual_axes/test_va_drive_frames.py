@@ -9,12 +9,12 @@ import math
 
 import pytest
 
-from protocol import ESTOP, decode
-from protocol import objects as od
-from protocol.cia402 import SW_HOMED, SW_IP_MODE_ACTIVE, SW_TARGET_REACHED, OpMode, State
-from protocol.emcy import EmcyCode
-from protocol.frames import Emcy, Heartbeat, NmtCommandSpecifier, NmtState, Sync
-from protocol.pdo import FeedbackPdo, SetpointFlags, SetpointPdo, StatusPdo
+from dockctl.protocol import ESTOP, decode
+from dockctl.protocol import objects as od
+from dockctl.protocol.cia402 import SW_HOMED, SW_IP_MODE_ACTIVE, SW_TARGET_REACHED, OpMode, State
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.frames import Emcy, Heartbeat, NmtCommandSpecifier, NmtState, Sync
+from dockctl.protocol.pdo import FeedbackPdo, SetpointFlags, SetpointPdo, StatusPdo
 
 NODE = 1
 

@@ -8,10 +8,10 @@ import time
 import canopen
 import pytest
 
-from protocol import objects as od
-from protocol.eds import EDS_PATH
-from virtual_axes import EmbeddedBackend
-from virtual_axes.embedded import EmbeddedBackend as FromEntryPointPath
+from dockctl.protocol import objects as od
+from dockctl.protocol.eds import EDS_PATH
+from dockctl.virtual_axes import EmbeddedBackend
+from dockctl.virtual_axes.embedded import EmbeddedBackend as FromEntryPointPath
 
 
 def test_entry_point_names_the_backend() -> None:

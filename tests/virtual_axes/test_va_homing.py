@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from protocol import objects as od
-from protocol.cia402 import SW_HOMED, HomingStatus, OpMode, homing_status
-from protocol.emcy import EmcyCode, HomingFailure
-from protocol.frames import NmtCommandSpecifier
+from dockctl.protocol import objects as od
+from dockctl.protocol.cia402 import SW_HOMED, HomingStatus, OpMode, homing_status
+from dockctl.protocol.emcy import EmcyCode, HomingFailure
+from dockctl.protocol.frames import NmtCommandSpecifier
 
 NODE = 2  # J2: linear, stroke ±50 mm, switches at ±52 mm, home switch edge at 0 mm
 

@@ -6,8 +6,8 @@ import dataclasses
 
 import pytest
 
-from virtual_axes.config import config_from_dict
-from virtual_axes.physics import AxisPhysics
+from dockctl.virtual_axes.config import config_from_dict
+from dockctl.virtual_axes.physics import AxisPhysics
 
 TICK_S = 0.001
 
@@ -129,7 +129,7 @@ def test_power_up_forgets_the_counter_but_not_the_place() -> None:
 
 
 def test_config_rejects_unknown_and_out_of_range_keys() -> None:
-    from virtual_axes.errors import ConfigError
+    from dockctl.virtual_axes.errors import ConfigError
 
     with pytest.raises(ConfigError, match="lead_nm"):
         config_from_dict({"axes": {"J1": {"lead_nm": 5}}})

@@ -7,13 +7,13 @@ from dataclasses import dataclass, field
 
 import can
 
-from protocol import decode
-from protocol.cia402 import OpMode
-from protocol.frames import NmtCommand, NmtCommandSpecifier
-from protocol.pdo import ControlPdo
-from protocol.sdo import SdoRequest, SdoRequestKind, SdoResponse, SdoResponseKind
-from virtual_axes.config import config_from_dict
-from virtual_axes.drive_set import DriveSet
+from dockctl.protocol import decode
+from dockctl.protocol.cia402 import OpMode
+from dockctl.protocol.frames import NmtCommand, NmtCommandSpecifier
+from dockctl.protocol.pdo import ControlPdo
+from dockctl.protocol.sdo import SdoRequest, SdoRequestKind, SdoResponse, SdoResponseKind
+from dockctl.virtual_axes.config import config_from_dict
+from dockctl.virtual_axes.drive_set import DriveSet
 
 FORMATS = {1: "<B", 2: "<H", 4: "<I"}
 
