@@ -3,8 +3,11 @@
 node_ids: [1, 2, 3, 4, 5, 6, 7, 8]        # J1..J8
 
 stream:
-  period_s: 0.004          # interpolation period 0x60C2 (0.002, 0.004 or 0.01)
-  lookahead_s: 0.3         # setpoints sent this far ahead of the drives' clock
+  # Interpolation period 0x60C2 (0.002, 0.004 or 0.01). Docking moves are slow (<= 20 mm/s,
+  # 11 mm/s^2): linear interpolation between 10 ms slots deviates a*T^2/8 = 0.14 um from the
+  # curve, while 4 ms slots cost 2.5x the frames and, measured, saturate the embedded process.
+  period_s: 0.01
+  lookahead_s: 1.0         # setpoints sent this far ahead of the drives' clock (<= 0x60C4:02)
 
 monitors:
   following_error:         # |setpoint - feedback| that trips E-STOP, per joint (mm / deg)
@@ -19,6 +22,14 @@ monitors:
   rigid_tolerance_mm: 2.0  # support points must stay 2300 mm apart within this
   heartbeat_timeout_periods: 3   # a drive heartbeat older than 3 producer periods is a loss
   feedback_timeout_s: 0.25       # during a stream: no TPDO1 from a drive for this long is a loss
+  receive_backlog_limit_s: 0.5   # the host handling frames this late has fallen behind: stop
+  stream_margin_min_s: 0.05      # the drives holding less than this is the host falling behind
+
+stop:
+  # After an e-stop a joint either stays in QUICK STOP ACTIVE, holding its position, until
+  # `dockctl reset` (true), or is disabled once it stands still (false). The lifts carry the
+  # segment on ball screws, which its weight can back-drive: they must keep their torque.
+  hold_after_stop: {J1: false, J2: false, J3: true, J4: false, J5: false, J6: false, J7: true, J8: false}
 
 timeouts:
   drive_heartbeat_period_s: 0.1  # written to 0x1017 of every drive

@@ -55,7 +55,8 @@ class EmbeddedBackend:
             if sys.getswitchinterval() > SWITCH_INTERVAL_S:
                 sys.setswitchinterval(SWITCH_INTERVAL_S)
             self.drive_set = DriveSet(
-                {"interface": "virtual", "channel": self.channel},
+                # the host receives the drive-clock stamps (DriveLoop.send)
+                {"interface": "virtual", "channel": self.channel, "preserve_timestamps": True},
                 config=None if self.config_path is None else str(self.config_path),
             )
             self.drive_set.start()

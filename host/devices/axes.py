@@ -43,6 +43,7 @@ from dockctl.host.devices.drive import Feedback, RemoteDrive
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import HomingSpec, MachineConfig
 from dockctl.host.planning.mechanism import JOINT_NAMES
+from dockctl.host.transport.clock import wall_time_s
 
 logger = logging.getLogger(__name__)
 
@@ -50,6 +51,7 @@ EDS_PATH = str(resources.files("dockctl.protocol") / "kyct_drive.eds")
 ROTARY_JOINTS = (3, 7)
 SDO_TIMEOUT_S = 1.0
 SDO_RETRIES = 3
+STILL_INTERVAL_S = 0.05
 
 
 def _sdo_error(drive: RemoteDrive, what: str, err: Exception) -> BusError:
@@ -120,7 +122,7 @@ class Axes:
         timeout_s = self.cfg.connect_timeout_s if timeout_s is None else timeout_s
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            missing = [d for d in self.drives if d.heartbeat_host_s is None]
+            missing = [d for d in self.drives if d.heartbeat_frame_s is None]
             if not missing:
                 return
             time.sleep(0.01)
@@ -202,8 +204,7 @@ class Axes:
                 # docs/protocol.md §9, host rule 1: buffer >= lookahead + margin, TPDO1 each
                 # period, SYNC cycle.
                 node.sdo[od.INTERPOLATION_DATA_CONFIGURATION][od.IP_BUFFER_ACTUAL_SIZE].raw = \
-                    max(DEFAULT_BUFFER_SIZE, 2 * slots_for(self.cfg.lookahead_s,
-                                                           self.cfg.stream_period_us))
+                    self.buffer_slots
                 node.sdo[od.TPDO_COMM_BASE][od.PDO_COMM_EVENT_TIMER].raw = max(
                     1, round(self.cfg.stream_period_s * 1000))
                 node.sdo[od.COMMUNICATION_CYCLE_PERIOD].raw = DEFAULT_SYNC_CYCLE_US
@@ -261,52 +262,64 @@ class Axes:
             d.wait_for(lambda x: x.op_mode is mode, self.cfg.state_timeout_s,
                        f"mode {mode.name}")
 
-    def alive(self, d: RemoteDrive, now_s: float | None = None) -> bool:
-        """Whether the drive's heartbeat is fresh (a lost drive gets no SDO: it cannot answer)."""
-        now_s = time.monotonic() if now_s is None else now_s
-        return d.heartbeat_host_s is not None and \
-            now_s - d.heartbeat_host_s <= self.cfg.heartbeat_timeout_s
+    def alive(self, d: RemoteDrive) -> bool:
+        """Whether the drive's heartbeat is fresh in bus time (a lost drive gets no SDO)."""
+        return self.link.clock.age_s(d.heartbeat_frame_s) <= self.cfg.heartbeat_timeout_s
 
-    def wait_standstill(self, timeout_s: float) -> list[str]:
-        """After a quick stop: poll 0x6041 by SDO until each live drive stands still.
+    @property
+    def buffer_slots(self) -> int:
+        """The interpolation buffer size written to every drive (0x60C4:02)."""
+        return max(DEFAULT_BUFFER_SIZE, 2 * slots_for(self.cfg.lookahead_s,
+                                                      self.cfg.stream_period_us))
 
-        QUICK STOP ACTIVE sets bit 10 at standstill; FAULT and the disabled states are still
-        too (docs/protocol.md §11). Returns the joints not at standstill within ``timeout_s``.
+    def wait_still(self, timeout_s: float, watchdog=None) -> list[str]:
+        """After a quick stop: read every live drive's position (0x6064) by SDO until it stops.
+
+        "Still" is decided on positions, not on state words: two reads
+        :data:`STILL_INTERVAL_S` apart that differ by at most one count, with the drive out of
+        OPERATION ENABLED. A FAULT drive whose motor still moved would show here. Returns the
+        joints not verified still within ``timeout_s``.
         """
         deadline = time.monotonic() + timeout_s
+        last: dict[str, int] = {}
         pending = [(d, n) for d, n in zip(self.drives, self.nodes, strict=True) if self.alive(d)]
         while pending and time.monotonic() < deadline:
-            still = []
+            moving = []
             for d, node in pending:
                 try:
+                    counts = int(node.sdo[od.POSITION_ACTUAL_VALUE].raw)
                     sw = int(node.sdo[od.STATUSWORD].raw)
                 except (canopen.SdoCommunicationError, canopen.SdoAbortedError):
-                    still.append((d, node))
+                    moving.append((d, node))
                     continue
-                try:
-                    state = state_from_statusword(sw)
-                except DecodeError:
-                    state = None
-                moving = state in (State.QUICK_STOP_ACTIVE, State.FAULT_REACTION_ACTIVE,
-                                   State.OPERATION_ENABLED) and not (
-                    state is State.QUICK_STOP_ACTIVE and sw & SW_TARGET_REACHED)
-                if moving:
-                    still.append((d, node))
-            pending = still
+                enabled = (sw & 0x6F) == 0x27  # OPERATION ENABLED: still commanded
+                if enabled or d.joint not in last or abs(counts - last[d.joint]) > 1:
+                    moving.append((d, node))
+                last[d.joint] = counts
+            pending = moving
             if pending:
-                time.sleep(0.01)
+                time.sleep(STILL_INTERVAL_S)
         return [d.joint for d, _ in pending]
 
-    def disable(self) -> None:
-        """Controlword disable voltage by SDO to every live drive (works in PRE-OPERATIONAL)."""
-        for d, node in zip(self.drives, self.nodes, strict=True):
+    def disable(self, hold: Sequence[bool] = ()) -> list[str]:
+        """Controlword disable voltage by SDO to every live drive not held; returns those.
+
+        Works in PRE-OPERATIONAL. ``hold[j]`` true keeps joint ``j`` in QUICK STOP ACTIVE
+        (holding torque: a lift must not drop).
+        """
+        released = []
+        for j, (d, node) in enumerate(zip(self.drives, self.nodes, strict=True)):
+            if j < len(hold) and hold[j]:
+                continue
             if not self.alive(d):
                 logger.warning("%s: heartbeat lost, not disabled by SDO", d.joint)
                 continue
             try:
                 node.sdo[od.CONTROLWORD].raw = Command.DISABLE_VOLTAGE.value
+                released.append(d.joint)
             except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
                 logger.error("%s: disable after e-stop failed: %s", d.joint, err)
+        return released
 
     # ---- homing and profile moves ----------------------------------------------------------
     def write_homing(self, j: int, spec: HomingSpec) -> None:
@@ -335,8 +348,10 @@ class Axes:
         for j in joints:
             self.write_homing(j, self.cfg.homing[j])
         self.set_mode(OpMode.HOMING, drives)
+        started_s = wall_time_s()
         for d in drives:
             d.send_control(Command.ENABLE_OPERATION.value | CW_NEW_SETPOINT, OpMode.HOMING)
+        self._wait_homing_started(drives, started_s)
         timeout = max(self.cfg.homing[j].timeout_s for j in joints)
         deadline = time.monotonic() + timeout
         done: set[str] = set()
@@ -362,6 +377,27 @@ class Axes:
         finally:
             for d in drives:
                 d.send_control(Command.ENABLE_OPERATION.value, OpMode.HOMING)
+
+    def _wait_homing_started(self, drives: Sequence[RemoteDrive], started_s: float) -> None:
+        """Wait until each drive shows, in a frame sent after the start, that this homing runs.
+
+        A drive that was homed before still reports "homing attained" (bit 12) and "target
+        reached" (bit 10) until it has processed the rising bit 4; acting on those bits would
+        read the previous homing's result (docs/protocol.md §10).
+
+        Raises:
+            MotionAborted: a drive did not acknowledge within the state timeout.
+        """
+        def started(x: RemoteDrive) -> bool:
+            fb = x.feedback
+            if fb is None or fb.frame_s <= started_s:
+                return False
+            return not fb.statusword & SW_HOMING_ATTAINED or bool(fb.statusword & SW_HOMING_ERROR)
+        for d in drives:
+            try:
+                d.wait_for(started, self.cfg.state_timeout_s, "homing start acknowledged")
+            except BusError as err:
+                raise MotionAborted(f"homing {d.joint} failed: {err}") from err
 
     @staticmethod
     def _homing_reason(d: RemoteDrive) -> str:

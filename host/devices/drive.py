@@ -35,12 +35,14 @@ class Feedback:
         position: mm (linear) or deg (rotary), from 0x6064.
         statusword: 0x6041.
         period_counter: 0x2011 (the slot applied in this period during a stream).
-        host_time_s: monotonic host time the frame was received.
+        frame_s: when the frame arrived, by its own timestamp (wall clock, bus time).
+        host_time_s: the same instant on the host's monotonic clock.
     """
 
     position: float
     statusword: int
     period_counter: int
+    frame_s: float
     host_time_s: float
 
 
@@ -79,10 +81,11 @@ class RemoteDrive:
         self.error_code: EmcyCode = EmcyCode.NO_ERROR
         self.feedback: Feedback | None = None
         self.nmt_state: NmtState | None = None
-        self.heartbeat_host_s: float | None = None
+        #: frame timestamps (bus time, wall clock) of the last heartbeat / EMCY
+        self.heartbeat_frame_s: float | None = None
         self.last_emcy: Emcy | None = None
-        self.emcy_host_s: float | None = None
-        self.estop_ack_s: float | None = None  # set when the drive reports the e-stop
+        self.emcy_frame_s: float | None = None
+        self.estop_ack_s: float | None = None  # frame time of the drive's e-stop report
         self.decode_errors = 0
         self.feedback_gaps = 0  # TPDO1 frames missing by the period counter
         self._cob = {
@@ -117,13 +120,12 @@ class RemoteDrive:
         self.statusword = statusword
         self.state = state_from_statusword(statusword)
 
-    def _on_tpdo1(self, can_id: int, data: bytearray, _ts: float) -> None:
+    def _on_tpdo1(self, can_id: int, data: bytearray, frame_s: float) -> None:
         msg = self._decode(FeedbackPdo, can_id, data, "feedback frame")
         if msg is None:
             return
-        now = time.monotonic()
         fb = Feedback(self.scaling.from_counts(msg.position_counts), msg.statusword,
-                      msg.period_counter, now)
+                      msg.period_counter, frame_s, self.link.clock.host_time_s(frame_s))
         with self._cond:
             prev = self.feedback
             if prev is not None:
@@ -136,7 +138,7 @@ class RemoteDrive:
         if self._on_feedback is not None:
             self._on_feedback(self, fb)
 
-    def _on_tpdo2(self, can_id: int, data: bytearray, _ts: float) -> None:
+    def _on_tpdo2(self, can_id: int, data: bytearray, frame_s: float) -> None:
         msg = self._decode(StatusPdo, can_id, data, "status frame")
         if msg is None:
             return
@@ -146,29 +148,29 @@ class RemoteDrive:
             self.error_code = msg.error_code
             self._cond.notify_all()
 
-    def _on_emcy_frame(self, can_id: int, data: bytearray, _ts: float) -> None:
+    def _on_emcy_frame(self, can_id: int, data: bytearray, frame_s: float) -> None:
         msg = self._decode(Emcy, can_id, data, "EMCY frame")
         if msg is None:
             return
         with self._cond:
             self.last_emcy = msg
-            self.emcy_host_s = time.monotonic()
+            self.emcy_frame_s = frame_s
             self._set_status(msg.statusword)
             if msg.code is not EmcyCode.NO_ERROR:
                 self.error_code = msg.code
             if msg.code is EmcyCode.NETWORK_ESTOP and self.estop_ack_s is None:
-                self.estop_ack_s = self.emcy_host_s
+                self.estop_ack_s = frame_s
             self._cond.notify_all()
         if self._on_emcy is not None:
             self._on_emcy(self, msg)
 
-    def _on_heartbeat(self, can_id: int, data: bytearray, _ts: float) -> None:
+    def _on_heartbeat(self, can_id: int, data: bytearray, frame_s: float) -> None:
         msg = self._decode(Heartbeat, can_id, data, "heartbeat")
         if msg is None:
             return
         with self._cond:
             self.nmt_state = msg.state
-            self.heartbeat_host_s = time.monotonic()
+            self.heartbeat_frame_s = frame_s
             self._cond.notify_all()
 
     # ---- commands ---------------------------------------------------------------------------

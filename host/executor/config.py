@@ -71,6 +71,10 @@ class MachineConfig:
         jog_max_mm / _deg: largest single jog.
         park_pose: where homing leaves the segment, [x, y, z mm, α, β, γ deg]; None = the
             mechanism's zero pose (every joint at mid-stroke).
+        receive_backlog_limit_s: the host handling frames later than this has fallen behind.
+        stream_margin_min_s: the drives holding fewer setpoints than this is a host fault.
+        hold_after_stop: per joint: after an e-stop stay in QUICK STOP ACTIVE, holding (the
+            lifts J3/J7: a de-energised ball screw under the segment's weight back-drives).
         plan_t_max_s, plan_population, plan_iterations: the planner settings of ``dock``
             (``dockctl plan`` keeps the paper's t_max = 450 s for comparison with the paper).
     """
@@ -98,6 +102,9 @@ class MachineConfig:
     jog_max_mm: float
     jog_max_deg: float
     park_pose: tuple[float, ...] | None = None
+    receive_backlog_limit_s: float = 0.5
+    stream_margin_min_s: float = 0.05
+    hold_after_stop: tuple[bool, ...] = (False, False, True, False, False, False, True, False)
     plan_t_max_s: float = 100.0
     plan_population: int = 100
     plan_iterations: int = 150
@@ -115,6 +122,13 @@ def _joint_index(sec: Section, key: str, name: object) -> int:
     if name not in JOINT_NAMES:
         raise sec.error(key, f"unknown joint {name!r} (J1..J8)")
     return JOINT_NAMES.index(name)  # type: ignore[arg-type]
+
+
+def _bool(sec: Section, key: str) -> bool:
+    value = sec.raw(key)
+    if not isinstance(value, bool):
+        raise sec.error(key, f"expected true or false, got {value!r}")
+    return value
 
 
 def load_machine_config(path: str | Path = DEFAULT_MACHINE_PATH) -> MachineConfig:
@@ -143,6 +157,10 @@ def load_machine_config(path: str | Path = DEFAULT_MACHINE_PATH) -> MachineConfi
     rigid = m.float("rigid_tolerance_mm", above=0.0, maxval=50.0)
     hb_periods = m.float("heartbeat_timeout_periods", minval=1.5, maxval=10.0)
     fb_timeout = m.float("feedback_timeout_s", above=0.0, maxval=5.0)
+    backlog = m.float("receive_backlog_limit_s", above=0.0, maxval=lookahead) \
+        if m.has("receive_backlog_limit_s") else min(0.5, lookahead / 2)
+    margin = m.float("stream_margin_min_s", above=0.0, maxval=lookahead / 2) \
+        if m.has("stream_margin_min_s") else 0.05
     m.finish()
     t = root.section("timeouts")
     hb_period = t.float("drive_heartbeat_period_s", minval=0.01, maxval=1.0)
@@ -202,6 +220,13 @@ def load_machine_config(path: str | Path = DEFAULT_MACHINE_PATH) -> MachineConfi
             raise h.error("park_pose", "needs 6 finite numbers [x, y, z mm, α, β, γ deg]")
         park = tuple(float(v) for v in raw)
     h.finish()
+    hold = tuple(j in (2, 6) for j in range(8))
+    if root.has("stop"):
+        st = root.section("stop")
+        hs = st.section("hold_after_stop")
+        hold = tuple(_bool(hs, name) for name in JOINT_NAMES)
+        hs.finish()
+        st.finish()
     tol = root.section("tolerances")
     cfg = MachineConfig(
         node_ids=tuple(node_ids),
@@ -221,6 +246,9 @@ def load_machine_config(path: str | Path = DEFAULT_MACHINE_PATH) -> MachineConfi
         homing_sequence=tuple(sequence),
         homing=tuple(specs),
         park_pose=park,
+        receive_backlog_limit_s=backlog,
+        stream_margin_min_s=margin,
+        hold_after_stop=hold,
         final_pose_tolerance_mm=tol.float("final_pose_mm", above=0.0, maxval=10.0),
         final_pose_tolerance_deg=tol.float("final_pose_deg", above=0.0, maxval=5.0),
         plan_start_tolerance_mm=tol.float("plan_start_mm", above=0.0, maxval=10.0),

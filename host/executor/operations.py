@@ -20,9 +20,8 @@ from dockctl.protocol.cia402 import OpMode
 
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import InputError, MotionAborted
-from dockctl.host.executor.safety import check_heartbeats
 from dockctl.host.executor.session import Session, motion_guard
-from dockctl.host.executor.stream import StreamResult, stream_profile
+from dockctl.host.executor.stream import Stream, StreamResult
 from dockctl.host.planning import Pose, check_reachable, forward, inverse
 from dockctl.host.planning.mechanism import JOINT_NAMES
 from dockctl.host.recording import EventKind
@@ -56,8 +55,8 @@ def park_joints(session: Session) -> np.ndarray:
 
 
 def _check_monitors(session: Session) -> None:
-    """Heartbeat check, and raise if anything tripped E-STOP (homing and profile moves)."""
-    check_heartbeats(session.axes.drives, session.cfg, session.safety)
+    """Watchdog checks, and raise if anything tripped E-STOP (homing and profile moves)."""
+    session.watchdog.check()
     if session.safety.tripped is not None:
         raise MotionAborted(session.safety.tripped.reason)
 
@@ -92,12 +91,10 @@ def home(session: Session, joints: Sequence[int] | None = None,
             names = ", ".join(JOINT_NAMES[j] for j in group)
             if progress is not None:
                 progress(f"homing {names}")
-            if rec is not None:
-                rec.event(EventKind.HOMING, f"homing {names}")
+            rec.event(EventKind.HOMING, f"homing {names}")
             session.axes.home_group(group, abort, check=lambda: _check_monitors(session))
             done.extend(JOINT_NAMES[j] for j in group)
-            if rec is not None:
-                rec.event(EventKind.HOMING, f"homed {names}")
+            rec.event(EventKind.HOMING, f"homed {names}")
         targets = {j: float(park[j]) for j in sorted(wanted)}
         velocity = {j: 0.5 * session.mech.joints[j].limit(1) for j in targets}
         if progress is not None:
@@ -231,11 +228,11 @@ def run_stream(session: Session, setpoints: np.ndarray, goal: Pose | None, what:
     """Stream a joint profile under the motion guard (E-STOP on any trip)."""
     session.machine.require(MachineState.HOMED, action=what)
     with motion_guard(session, what):
-        result = stream_profile(
-            session.axes, session.mech, session.safety, session.monitor, setpoints,
-            recorder=session.recorder,
-            goal_pose=None if goal is None else goal.as_array(),
-            progress=progress, stall=stall)
+        stream = Stream(session.axes, session.mech, session.safety, session.monitor,
+                        session.watchdog, session.recorder, setpoints,
+                        goal_pose=None if goal is None else goal.as_array(),
+                        progress=progress, stall=stall)
+        result = stream.run()
     return result
 
 

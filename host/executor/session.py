@@ -23,15 +23,29 @@ from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.state import Machine, MachineState, StateChange
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import DEFAULT_VIRTUAL_DRIVES_PATH, MachineConfig
-from dockctl.host.executor.safety import Safety, StreamMonitor
+from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
+from dockctl.host.executor.safety import Safety
 from dockctl.host.planning.mechanism import Mechanism
-from dockctl.host.recording import Direction, EventKind
+from dockctl.host.recording import Direction, EventKind, NullRecorder
 from dockctl.host.transport.bus import BusConfig, load_embedded_backend, open_bus
+from dockctl.host.transport.clock import wall_time_s
 from dockctl.host.transport.link import CanLink
 
 logger = logging.getLogger(__name__)
 
 STANDSTILL_TIMEOUT_S = 5.0  # quick stop from 20 mm/s at the quick-stop deceleration: < 2 s
+
+
+def monitor_limits(cfg: MachineConfig) -> MonitorLimits:
+    """The monitors' thresholds from the machine configuration."""
+    return MonitorLimits(
+        following_error=tuple(cfg.following_error),
+        rigid_tolerance_mm=cfg.rigid_tolerance_mm,
+        heartbeat_timeout_s=cfg.heartbeat_timeout_s,
+        feedback_timeout_s=cfg.feedback_timeout_s,
+        receive_backlog_limit_s=cfg.receive_backlog_limit_s,
+        stream_margin_min_s=cfg.stream_margin_min_s,
+    )
 
 
 class Session:
@@ -50,7 +64,7 @@ class Session:
         self.bus_config = bus
         self.cfg = cfg
         self.mech = mech
-        self.recorder = recorder
+        self.recorder = recorder if recorder is not None else NullRecorder()
         self.backend = None
         if bus.embedded:
             backend_cls = load_embedded_backend()
@@ -67,10 +81,12 @@ class Session:
         if recorder is not None:
             self.link.add_tap(self._record_frame)
         self.machine = Machine(on_change=self._record_state)
-        self.safety = Safety(self.link, self.machine, recorder)
-        self.monitor = StreamMonitor(cfg, mech, self.safety, None, recorder, cfg.stream_period_s)
+        self.safety = Safety(self.link, self.machine, self.recorder)
+        self.limits = monitor_limits(cfg)
+        self.monitor = FeedbackMonitor(self.limits, mech, self.safety, self.recorder)
         self.axes = Axes(self.link, cfg, on_emcy=self.monitor.on_emcy,
                          on_feedback=self.monitor.on_feedback)
+        self.watchdog = Watchdog(self.link.clock, self.axes.drives, self.limits, self.safety)
         self.estop_latency_s: float | None = None
         self._enabled_here = False
 
@@ -79,8 +95,7 @@ class Session:
         self.recorder.can_frame(msg, Direction.TX if direction == "tx" else Direction.RX)
 
     def _record_state(self, change: StateChange) -> None:
-        if self.recorder is not None:
-            self.recorder.event(EventKind.STATE, change.reason, state=change.new)
+        self.recorder.event(EventKind.STATE, change.reason, state=change.new)
 
     # ---- lifecycle --------------------------------------------------------------------------
     def connect(self) -> None:
@@ -101,7 +116,7 @@ class Session:
         self._enabled_here = True
         homed = all(d.homed for d in self.axes.drives) and self.safety.position_lost is None
         self.machine.to(MachineState.ENABLED, "operation enabled")
-        if self.safety.position_lost is not None and self.recorder is not None:
+        if self.safety.position_lost is not None:
             self.recorder.event(EventKind.WARNING, f"un-homed: {self.safety.position_lost}")
         if homed:
             self.machine.to(MachineState.HOMED, "drives report homed")
@@ -145,63 +160,86 @@ class Session:
 
     # ---- e-stop -----------------------------------------------------------------------------
     def estop_reaction(self) -> float:
-        """After a trip: wait for every drive's report, then disable. Returns the latency (s).
+        """After a trip: wait for every drive's report, verify standstill, then disable.
 
-        The latency is from the e-stop frame to the last drive's EMCY 0x9000 (or, for a drive
-        that had already stopped itself on a lost host heartbeat, its own EMCY).
+        Everything is timed on frame timestamps: the latency is from the e-stop frame's send
+        stamp to the last drive's EMCY 0x9000 (or, for a drive whose power stage was off, its
+        PRE-OPERATIONAL heartbeat after the frame). The wait ends when every live drive has
+        reported or when the host has handled frames stamped ``estop_timeout_s`` after the
+        frame (a receive backlog makes no report look missing). "Stopped" means the positions
+        stopped, read back from the drives. Joints with ``hold_after_stop`` (the lifts) stay
+        in QUICK STOP ACTIVE, holding, until ``dockctl reset``; the others are disabled.
+
+        Returns:
+            The latency in s (inf if a drive did not report or the stop was someone else's).
         """
-        t0 = self.safety.estop_sent_s or time.monotonic()
-        deadline = t0 + self.cfg.estop_timeout_s
+        sent = self.safety.estop_sent_s or wall_time_s()
+        missing, earlier, latency = self._wait_estop_reports(sent)
+        self.estop_latency_s = latency
+        moving: list[str] = []
+        released: list[str] = []
+        if self.axes.nodes:
+            moving = self.axes.wait_still(STANDSTILL_TIMEOUT_S, self.watchdog)
+            released = self.axes.disable(hold=self.cfg.hold_after_stop)
+        if moving:
+            self.recorder.event(EventKind.WARNING,
+                                f"not verified still: {', '.join(moving)}")
+        if missing:
+            reason = f"no e-stop report from {', '.join(missing)}"
+        elif earlier:
+            reason = "all drives stopped (on an e-stop already on the bus)"
+        else:
+            reason = "all drives stopped"
+        held = [d.joint for j, d in enumerate(self.axes.drives) if self.cfg.hold_after_stop[j]]
+        self.recorder.event(EventKind.ESTOP, reason,
+                            latency_ms=None if missing or earlier else latency * 1000.0,
+                            disabled=released, holding=held)
+        return latency
+
+    def _wait_estop_reports(self, sent_s: float) -> tuple[list[str], bool, float]:
+        """(joints that never reported, whether the stop was on an earlier e-stop, latency s)."""
         drives = self.axes.drives
-        # A drive whose power stage was off sends no EMCY (docs/protocol.md §11): its
-        # PRE-OPERATIONAL heartbeat after the frame is its acknowledgement.
+        clock = self.link.clock
+        timeout = self.cfg.estop_timeout_s
+
         def acked(d) -> bool:
             if d.estop_ack_s is not None:
                 return True
-            idle = d.state is not State.OPERATION_ENABLED
-            return idle and d.nmt_state is NmtState.PRE_OPERATIONAL and \
-                (d.heartbeat_host_s or 0.0) > t0
+            # A drive whose power stage was off sends no EMCY (docs/protocol.md §11): its
+            # PRE-OPERATIONAL heartbeat after the frame is its acknowledgement.
+            return d.state is not State.OPERATION_ENABLED and \
+                d.nmt_state is NmtState.PRE_OPERATIONAL and (d.heartbeat_frame_s or 0.0) > sent_s
 
-        while time.monotonic() < deadline:
-            now = time.monotonic()
+        host_deadline = time.monotonic() + timeout + self.cfg.receive_backlog_limit_s
+        while time.monotonic() < host_deadline:
             # a drive that is lost (no heartbeat) cannot report: do not wait for it
-            if all(acked(d) or not self.axes.alive(d, now) for d in drives):
+            if all(acked(d) or not self.axes.alive(d) for d in drives):
+                break
+            if clock.newest_frame_s > sent_s + timeout:
                 break
             time.sleep(0.0005)
         acks = [d.estop_ack_s for d in drives if d.estop_ack_s is not None]
         missing = [d.joint for d in drives if not acked(d)]
         # An ack older than our frame answered someone else's e-stop (another dockctl on a
         # shared bus): the drives had stopped before we sent ours, there is no latency to take.
-        earlier = any(a < t0 for a in acks)
-        latency = max(acks) - t0 if acks and not missing and not earlier else float("inf")
-        self.estop_latency_s = latency
-        moving: list[str] = []
-        if self.axes.nodes:
-            # then disable (issue 4: quick-stop together, then disable) — at standstill, so
-            # no axis loses its holding torque while still braking
-            moving = self.axes.wait_standstill(STANDSTILL_TIMEOUT_S)
-            self.axes.disable()
-        if self.recorder is not None:
-            if moving:
-                self.recorder.event(EventKind.WARNING,
-                                    f"not at standstill before disable: {', '.join(moving)}")
-            if missing:
-                reason = f"no e-stop report from {', '.join(missing)}"
-            elif earlier:
-                reason = "all drives stopped (on an e-stop already on the bus)"
-            else:
-                reason = "all drives stopped"
-            self.recorder.event(EventKind.ESTOP, reason,
-                                latency_ms=None if missing or earlier else latency * 1000.0)
-        return latency
+        earlier = any(a < sent_s for a in acks)
+        latency = max(acks) - sent_s if acks and not missing and not earlier else float("inf")
+        return missing, earlier, latency
 
     def reset(self) -> None:
-        """Leave E-STOP (docs/protocol.md §11): NMT start, disable voltage / fault reset."""
+        """Leave E-STOP (docs/protocol.md §11): NMT start, then per joint.
+
+        A holding joint (QUICK STOP ACTIVE, ``hold_after_stop``) goes straight back to
+        OPERATION ENABLED (transition 16) so it never loses torque; a faulted one is reset;
+        the others are disabled (enable with any motion command).
+        """
         self.axes.nmt(NmtCommandSpecifier.START)
-        for d in self.axes.drives:
+        for j, d in enumerate(self.axes.drives):
             if d.state is State.FAULT:
                 d.send_control(0, OpMode.NO_MODE)
                 d.send_control(Command.FAULT_RESET.value, OpMode.NO_MODE)
+            elif d.state is State.QUICK_STOP_ACTIVE and self.cfg.hold_after_stop[j]:
+                d.send_control(Command.ENABLE_OPERATION.value, d.op_mode or OpMode.NO_MODE)
             else:
                 d.send_control(Command.DISABLE_VOLTAGE.value, OpMode.NO_MODE)
         for d in self.axes.drives:

@@ -64,6 +64,7 @@ from dockctl.host.recording.channels import (
 from dockctl.host.recording.errors import RecordingError
 from dockctl.host.recording.listener import RecordingListener
 from dockctl.host.recording.metadata import RecordingMetadata, default_recording_path
+from dockctl.host.recording.null import NullRecorder
 from dockctl.host.recording.reader import (
     FeedbackSeries,
     PoseSeries,
@@ -82,6 +83,7 @@ __all__ = [
     "Direction",
     "EventKind",
     "FeedbackSeries",
+    "NullRecorder",
     "PoseSeries",
     "RecordedEvent",
     "RecordedFrame",

@@ -37,6 +37,7 @@ TOPIC_POSE = "/pose/feedback"
 TOPIC_EVENTS = "/events"
 TOPIC_CAN = "/can/frames"
 TOPIC_SCENE = "/scene"
+TOPIC_HEALTH = "/stream/health"
 
 SCENE_SCHEMA_NAME = "foxglove.SceneUpdate"
 
@@ -176,6 +177,22 @@ CAN_SCHEMA = _object(
 )
 
 
+HEALTH_SCHEMA = _object(
+    "dockctl.StreamHealth",
+    "How far ahead of the drives the stream is, and how late the host handles frames",
+    {
+        "host_time_s": _number("Host monotonic clock (s)"),
+        "motion_time_s": _number("Trajectory clock (s) since the start SYNC"),
+        "receive_backlog_s": _number("Handling time minus frame timestamp of the newest frame (s)"),
+        "stream_margin_s": _number("Due time of the last slot sent minus now, slowest drive (s)"),
+        "sent_slot": {"type": "integer", "description": "Highest slot sent"},
+        "drive_slot": _number("Slot the slowest drive applies now (estimated from its counter)"),
+    },
+    ["host_time_s", "motion_time_s", "receive_backlog_s", "stream_margin_s", "sent_slot",
+     "drive_slot"],
+)
+
+
 @cache
 def scene_update_schema_text() -> str:
     """The shipped ``foxglove.SceneUpdate`` JSON schema, as text.
@@ -196,6 +213,7 @@ def channel_schemas() -> dict[str, tuple[str, bytes]]:
         TOPIC_POSE: POSE_SCHEMA,
         TOPIC_EVENTS: EVENT_SCHEMA,
         TOPIC_CAN: CAN_SCHEMA,
+        TOPIC_HEALTH: HEALTH_SCHEMA,
     }
     out = {t: (s["title"], json.dumps(s).encode()) for t, s in own.items()}
     out[TOPIC_SCENE] = (SCENE_SCHEMA_NAME, scene_update_schema_text().encode())

@@ -305,6 +305,15 @@ class Recorder:
             return
         self._write(self._pose_id, text.encode())
 
+    def stream_health(self, host_time_s: float, motion_time_s: float, receive_backlog_s: float,
+                      stream_margin_s: float, sent_slot: int, drive_slot: float) -> None:
+        """Record one ``/stream/health`` sample (margin inf = the last slot is sent: null)."""
+        body = {"host_time_s": float(host_time_s), "motion_time_s": float(motion_time_s),
+                "receive_backlog_s": float(receive_backlog_s),
+                "stream_margin_s": float(stream_margin_s), "sent_slot": int(sent_slot),
+                "drive_slot": float(drive_slot)}
+        self._write(self._ids[ch.TOPIC_HEALTH], enc.dumps(body))
+
     def event(
         self,
         kind: ch.EventKind,

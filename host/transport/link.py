@@ -1,8 +1,19 @@
-"""The host's connection to the bus: a python-canopen ``Network`` with taps.
+"""The host's connection to the bus: a python-canopen ``Network`` with taps and bus time.
 
 python-canopen provides the SDO client, NMT master and the receive thread (a ``can.Notifier``);
-dockctl adds a tap on every frame sent and received (for the byte-exact ``/can/frames``
-recording) and drops the frames this host sent itself, which udp_multicast loops back.
+dockctl replaces its single listener with one that, for every received frame, in this order:
+
+1. notes the frame's timestamp on the :class:`~dockctl.host.transport.clock.BusClock` (bus time,
+   receive backlog);
+2. drops the frames this host sent itself, which udp_multicast loops back (docs/testing.md):
+   every id only a master sends (RPDOs, SDO requests) at once by id, the NMT, SYNC and host
+   heartbeat ids by matching them against what this host sent — anything else on those ids is
+   another master on the bus (:attr:`CanLink.foreign_master`);
+3. feeds the taps (the ``/can/frames`` recording);
+4. dispatches to python-canopen's subscribers (drives, SDO client) with the frame timestamp.
+
+Sent frames are stamped just before they go out, so a reply can never precede its request in
+the recording.
 """
 
 from __future__ import annotations
@@ -10,19 +21,45 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import can
 import canopen
 
+from dockctl.protocol.cobid import HOST_NODE_ID, Function, cob_id
+
 from dockctl.host.errors import BusError
+from dockctl.host.transport.clock import BusClock, wall_time_s
 
 logger = logging.getLogger(__name__)
 
 FrameTap = Callable[[can.Message, str], None]  # (message, "tx" | "rx")
 
+#: Ids on which only a master transmits and which this host also sends: heard from someone
+#: else, they mean a second master on the bus.
+MASTER_IDS = {
+    cob_id(Function.NMT): "NMT command",
+    cob_id(Function.SYNC): "SYNC",
+    cob_id(Function.HEARTBEAT, HOST_NODE_ID): "host heartbeat 0x77F",
+}
+
+
+def _master_only(can_id: int) -> bool:
+    """RPDO1-4 and SDO request ids: a drive never transmits on them."""
+    return 0x200 <= can_id < 0x580 or 0x600 <= can_id < 0x680
+
+
+@dataclass(frozen=True)
+class ForeignMaster:
+    """A frame on a master's id that this host did not send."""
+
+    what: str
+    can_id: int
+    frame_s: float
+
 
 class CanLink(canopen.Network):
-    """A canopen ``Network`` on an already-open python-can bus, with frame taps.
+    """A canopen ``Network`` on an already-open python-can bus, with taps and bus time.
 
     Args:
         bus: the open python-can bus (the link shuts it down on :meth:`close`).
@@ -31,12 +68,16 @@ class CanLink(canopen.Network):
     def __init__(self, bus: can.BusABC) -> None:
         super().__init__(bus)
         self._taps: list[FrameTap] = []
+        self.clock = BusClock()
         self.receive_error: Exception | None = None
+        self.foreign_master: ForeignMaster | None = None
+        self.echoes_dropped = 0
         self._sent: dict[tuple[int, bytes], int] = {}
         self._sent_lock = threading.Lock()
-        # udp_multicast delivers every frame back to its sender (NOTES.md); virtual does not.
+        # udp_multicast delivers every frame back to its sender (docs/testing.md); virtual
+        # and SocketCAN (without receive_own_messages) do not.
         self._loops_back = type(bus).__name__ == "UdpMulticastBus"
-        self.listeners.insert(0, _TapListener(self))
+        self.listeners = [_ReceiveListener(self)]
         self.connect()
 
     def add_tap(self, tap: FrameTap) -> None:
@@ -48,15 +89,14 @@ class CanLink(canopen.Network):
             self._taps.remove(tap)
 
     def send_message(self, can_id: int, data: bytes, remote: bool = False) -> None:
-        """Send one frame (CAN 2.0A) and report it to the taps.
+        """Send one frame (CAN 2.0A), stamped now, and report it to the taps.
 
         Raises:
             BusError: the bus refused the frame.
         """
-        msg = can.Message(
-            arbitration_id=can_id, data=bytes(data), is_extended_id=False, is_remote_frame=remote
-        )
-        if self._loops_back:
+        msg = can.Message(timestamp=wall_time_s(), arbitration_id=can_id, data=bytes(data),
+                          is_extended_id=False, is_remote_frame=remote, is_rx=False)
+        if self._loops_back and can_id in MASTER_IDS:
             key = (can_id, bytes(data))
             with self._sent_lock:
                 self._sent[key] = self._sent.get(key, 0) + 1
@@ -68,10 +108,11 @@ class CanLink(canopen.Network):
         for tap in self._taps:
             tap(msg, "tx")
 
-    def _is_own_echo(self, msg: can.Message) -> bool:
+    def _own_echo(self, can_id: int, data: bytes) -> bool:
+        """Whether a received frame on a master id is this host's own (consumes the match)."""
         if not self._loops_back:
             return False
-        key = (msg.arbitration_id, bytes(msg.data))
+        key = (can_id, data)
         with self._sent_lock:
             n = self._sent.get(key, 0)
             if n == 0:
@@ -90,19 +131,31 @@ class CanLink(canopen.Network):
             logger.warning("bus shutdown: %s", err)
 
 
-class _TapListener(can.Listener):
-    """First listener on the notifier: filters own echoes, feeds the taps."""
+class _ReceiveListener(can.Listener):
+    """The only listener on the notifier: bus time, own echoes, taps, then python-canopen."""
 
     def __init__(self, link: CanLink) -> None:
         self._link = link
 
     def on_message_received(self, msg: can.Message) -> None:
-        if self._link._is_own_echo(msg):
-            # python-canopen's MessageListener still sees it, but the host subscribes to no
-            # id it sends itself, so an echo reaches nobody; only the recording is spared it.
+        link = self._link
+        frame_s = link.clock.on_frame(msg.timestamp)
+        if msg.is_error_frame or msg.is_remote_frame:
             return
-        for tap in self._link._taps:
+        can_id = msg.arbitration_id
+        if link._loops_back and _master_only(can_id):
+            link.echoes_dropped += 1
+            return
+        if can_id in MASTER_IDS:
+            if link._own_echo(can_id, bytes(msg.data)):
+                link.echoes_dropped += 1
+                return
+            if link.foreign_master is None:
+                link.foreign_master = ForeignMaster(MASTER_IDS[can_id], can_id, frame_s)
+                logger.warning("another master on the bus: %s", MASTER_IDS[can_id])
+        for tap in link._taps:
             tap(msg, "rx")
+        link.notify(can_id, msg.data, frame_s)
 
     def on_error(self, exc: Exception) -> None:  # pragma: no cover - bus failure path
         # The heartbeat monitor turns a dead bus into an E-STOP; here we only record why.

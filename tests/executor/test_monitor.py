@@ -1,4 +1,4 @@
-"""StreamMonitor on scripted feedback: assembling one record per period from eight frames."""
+"""FeedbackMonitor on scripted feedback: assembling one record per period from eight frames."""
 
 from __future__ import annotations
 
@@ -8,8 +8,11 @@ import numpy as np
 
 from dockctl.host.devices.drive import Feedback
 from dockctl.host.devices.state import Machine
+from dockctl.host.executor.clock import SendCounter, StreamClock, StreamTiming
 from dockctl.host.executor.config import load_machine_config
-from dockctl.host.executor.safety import Safety, StreamMonitor
+from dockctl.host.executor.monitor import FeedbackMonitor, StreamContext
+from dockctl.host.executor.safety import Safety
+from dockctl.host.executor.session import monitor_limits
 from dockctl.host.planning import load_mechanism
 
 
@@ -21,11 +24,24 @@ class _Link:
         self.sent.append((can_id, bytes(data)))
 
 
-def _monitor(period_s=0.004):
+def _monitor():
     cfg, mech = load_machine_config(), load_mechanism()
     link = _Link()
     safety = Safety(link, Machine())
-    return StreamMonitor(cfg, mech, safety, None, None, period_s), safety, link
+    return FeedbackMonitor(monitor_limits(cfg), mech, safety, None), safety, link
+
+
+def _begin(mon, setpoints, start_s, period_s=0.004):
+    """A stream whose whole profile is sent (no margin check) started at ``start_s``."""
+    clock = StreamClock(StreamTiming(period_s, len(setpoints), 250, 512))
+    clock.start(start_s)
+    sent = SendCounter()
+    sent.highest = len(setpoints) - 1
+    mon.begin(StreamContext(np.asarray(setpoints, dtype=float), clock, sent))
+
+
+def _fb(position, statusword, counter, t_s):
+    return Feedback(position, statusword, counter, t_s, t_s)
 
 
 DRIVES = [SimpleNamespace(joint=f"J{i}") for i in range(1, 9)]
@@ -40,19 +56,17 @@ def test_frames_sent_before_the_start_sync_never_merge_into_a_stream_period():
     t0 = 1000.0
     sp = np.zeros((3000, 8))
     sp[:, 0] = sp[:, 4] = 0.01 * np.arange(3000)
-    mon.setpoints = sp
-    mon.reset_slots(0, t0)
-    mon.active = True
+    _begin(mon, sp, t0)
     stale_slot = 1761
     # two drives' frames from before the start SYNC: old positions, counter 1761
     for j in (1, 5):
-        mon.on_feedback(DRIVES[j], Feedback(25.0 + j, 0x1237, stale_slot, t0 + 0.001))
+        mon.on_feedback(DRIVES[j], _fb(25.0 + j, 0x1237, stale_slot, t0 + 0.001))
     # the stream: every drive moves together along x (a rigid translation)
     for k in range(0, 1800):
         x = 0.01 * k
         for j, d in enumerate(DRIVES):
             pos = x if j in (0, 4) else 0.0
-            mon.on_feedback(d, Feedback(pos, 0x1237, k % 65536, t0 + k * 0.004 + 0.0005))
+            mon.on_feedback(d, _fb(pos, 0x1237, k % 65536, t0 + k * 0.004 + 0.0005))
     assert safety.tripped is None, safety.tripped
     assert mon.max_span_error_mm < 1e-9
     assert mon.stale_frames == 2
@@ -62,11 +76,12 @@ def test_frames_sent_before_the_start_sync_never_merge_into_a_stream_period():
 
 def test_a_real_strain_still_trips():
     mon, safety, link = _monitor()
-    mon.reset_slots(0, 0.0)
-    mon.active = True
+    sp = np.zeros((100, 8))
+    sp[:, 4] = 0.5 * np.arange(100)  # followed exactly: only the strain is wrong
+    _begin(mon, sp, 0.0)
     for k in range(10):
         for j, d in enumerate(DRIVES):
             pos = 0.5 * k if j == 4 else 0.0  # stage 2 feeds, stage 1 does not
-            mon.on_feedback(d, Feedback(pos, 0x1237, k, k * 0.004))
+            mon.on_feedback(d, _fb(pos, 0x1237, k, k * 0.004))
     assert safety.tripped is not None and "rigid-body" in safety.tripped.reason
     assert link.sent == [(0x000, bytes((0x80, 0x00)))]  # the e-stop frame 000#8000

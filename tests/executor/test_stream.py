@@ -87,14 +87,17 @@ def test_short_host_stall_changes_nothing(homed):
     assert session.safety.tripped is None
 
 
-def test_long_host_stall_is_an_underrun_estop_not_a_jump(homed):
+def test_long_host_stall_is_a_margin_estop_not_a_jump(homed):
+    """The host sees its own margin run out (on the receive thread, from the drives' counters)
+    and stops with that reason before the drives would underrun (EMCY 0xFF01)."""
     session, rec, path = homed
     goal, sp = _line(session, [8.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    lookahead_s = session.cfg.lookahead_s
 
     def stall(motion_t):
         if 0.6 < motion_t < 0.7:
-            time.sleep(0.8)  # longer than the lookahead
-    with pytest.raises(MotionAborted, match="setpoint underrun"):
+            time.sleep(lookahead_s + 0.5)  # longer than the lookahead
+    with pytest.raises(MotionAborted, match="stream margin below 50 ms"):
         run_stream(session, sp, goal, "test", stall=stall)
     assert session.machine.state is MachineState.ESTOP
     rec.flush()
