@@ -55,8 +55,7 @@ class EmbeddedBackend:
             if sys.getswitchinterval() > SWITCH_INTERVAL_S:
                 sys.setswitchinterval(SWITCH_INTERVAL_S)
             self.drive_set = DriveSet(
-                # the host receives the drive-clock stamps (DriveLoop.send)
-                {"interface": "virtual", "channel": self.channel, "preserve_timestamps": True},
+                {"interface": "virtual", "channel": self.channel},
                 config=None if self.config_path is None else str(self.config_path),
             )
             self.drive_set.start()

@@ -106,7 +106,6 @@ class DriveLoop:
         self._delay_seq = 0
         self.receive_filter: Callable[[int, bytes], float | None] | None = None
         self.drive_ticks = 0
-        self._wall_epoch_s = time.time()  # wall-clock time of drive tick 0
         #: while frames are dispatched: drive ticks that are due but not yet run (a late
         #: wake-up); drives stamp arrivals with drive_ticks + pending_ticks
         self.pending_ticks = 0
@@ -145,18 +144,9 @@ class DriveLoop:
         self._own_ids = frozenset(own)
 
     def send(self, can_id: int, data: bytes) -> None:
-        """Put one classical CAN frame on the bus (called by the drives, in the loop).
-
-        The frame is stamped with the drive clock (the wall-clock time of the tick that sends
-        it). On an in-process ``virtual`` bus opened with ``preserve_timestamps`` the host
-        receives that stamp, as it would from real drives, which are never late: a loop
-        thread that runs a few ticks behind (it shares the GIL with the host) then does not
-        look like a drive whose heartbeat came late. Other interfaces stamp on receipt.
-        """
-        msg = can.Message(timestamp=self.frame_time_s(), arbitration_id=can_id, data=data,
-                          is_extended_id=False)
+        """Put one classical CAN frame on the bus (called by the drives, in the loop)."""
         try:
-            self.bus.send(msg)
+            self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
             self._frames_sent += 1
         except can.CanError as err:
             self._send_errors += 1
@@ -191,10 +181,6 @@ class DriveLoop:
                 )
                 return
         self._dispatch(can_id, data, msg.timestamp)
-
-    def frame_time_s(self) -> float:
-        """Wall-clock time of the current drive tick (the stamp of frames sent now)."""
-        return self._wall_epoch_s + self.drive_ticks * self.tick_s
 
     def _now(self) -> float:
         """Seconds on the clock that delays are measured in: monotonic, or drive time for the
@@ -263,7 +249,6 @@ class DriveLoop:
 
     def _run(self) -> None:
         start = time.monotonic()
-        self._wall_epoch_s = time.time() - self.drive_ticks * self.tick_s
         tick_s = self.tick_s
         recv = self.bus.recv
         lateness = self._lateness
@@ -276,7 +261,6 @@ class DriveLoop:
                         self._resyncs += 1
                         logger.warning("drive loop %d ticks behind: clock resynchronised", behind)
                         start += (behind - 1) * tick_s
-                        self._wall_epoch_s += (behind - 1) * tick_s
                         behind = 1
                     # frames that arrived while the thread was away go first, stamped with the
                     # tick they arrived by: a late wake-up must not turn a setpoint or a

@@ -23,6 +23,10 @@ COMMAND_MODULES = (
 )
 
 
+#: Verbs that command the drives: they run at raised priority (host/executor/priority.py).
+MOTION_VERBS = frozenset({"home", "jog", "dock", "estop", "reset", "replay"})
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every available sub-command."""
     parser = argparse.ArgumentParser(prog="dockctl", description=__doc__.splitlines()[0])
@@ -44,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; expected errors become one line on stderr and their exit code."""
-    # NOTES.md: the default 5 ms GIL switch interval delays the heartbeat, receive and (when
+    # docs/testing.md: the default 5 ms GIL switch interval delays the heartbeat, receive and (when
     # embedded) drive threads behind any CPU-bound work; 0.5 ms keeps them near their period.
     sys.setswitchinterval(0.0005)
     parser = build_parser()
@@ -52,6 +56,11 @@ def main(argv: list[str] | None = None) -> int:
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     try:
+        if args.command in MOTION_VERBS:
+            from dockctl.host.executor.priority import raised_priority
+
+            with raised_priority():
+                return int(args.func(args) or 0)
         return int(args.func(args) or 0)
     except DockctlError as err:
         print(f"dockctl {args.command}: {err}", file=sys.stderr)

@@ -18,35 +18,46 @@ from pathlib import Path
 
 import numpy as np
 
-from dockctl.host.cli.plan import _float, _int, parse_pose
+from dockctl.host.cli.args import parse_choice, parse_float, parse_int, parse_pose
 from dockctl.host.devices.state import MachineState
-from dockctl.host.errors import DockctlError, InputError, MotionAborted
+from dockctl.host.errors import InputError, MotionAborted
+from dockctl.host.executor.dock import (
+    ALGORITHMS,
+    POSE_KEYS,
+    DockRequest,
+    PlannerSettings,
+    bring_up,
+    dock,
+)
 from dockctl.host.executor.config import DEFAULT_MACHINE_PATH, load_machine_config
 from dockctl.host.executor.operations import (
     POSE_AXES,
-    check_final_pose,
     home,
     jog_joint,
     jog_pose,
     measured_pose,
     resample_profile,
     run_stream,
-    sample_trajectory,
 )
-from dockctl.host.executor.planner_process import plan_in_subprocess
 from dockctl.host.executor.session import Session
-from dockctl.host.planning import Pose, load_mechanism, load_scenario
+from dockctl.host.planning import Pose, check_reachable, load_mechanism, load_scenario
 from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH, JOINT_NAMES
-from dockctl.host.planning.output import load_plan, plan_document
-from dockctl.host.planning.problem import PlannerOptions
-from dockctl.host.recording import EventKind, RecordingMetadata, default_recording_path, open_recording
+from dockctl.host.planning.output import load_plan
+from dockctl.host.recording import (
+    EventKind,
+    RecordingError,
+    RecordingMetadata,
+    default_recording_path,
+    open_recording,
+)
 from dockctl.host.transport.bus import add_bus_arguments, bus_from_args, open_bus
 from dockctl.host.transport.link import CanLink
 
 logger = logging.getLogger(__name__)
 
-MIN_MOVE_MM = 0.01
-MIN_MOVE_DEG = 0.001
+#: Upper bounds of the planner options (a population of 1e9 is a typo, not a plan).
+MAX_POPULATION = 5000
+MAX_ITERATIONS = 20000
 
 
 def _common(p: argparse.ArgumentParser, record: bool = True) -> None:
@@ -105,7 +116,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _common(p, record=False)
     p.set_defaults(func=run_reset)
 
-    p = subparsers.add_parser("status", help="NMT and CiA 402 state, homed, position, faults")
+    p = subparsers.add_parser("status", help="NMT and CiA 402 state, homed, position, faults "
+                              "(listens only: sends nothing)")
+    p.add_argument("--query", action="store_true", help="also read the drives by SDO (for "
+                   "drives in PRE-OPERATIONAL, which send no PDOs); no host heartbeat")
     _common(p, record=False)
     p.set_defaults(func=run_status)
 
@@ -147,12 +161,7 @@ def _session(args, bus, cfg, mech, rec) -> Session:
 
 
 def _bring_up(session: Session, args, want_home: bool) -> None:
-    session.connect()
-    session.enable()
-    if want_home or session.bus_config.embedded:
-        if session.bus_config.embedded:
-            _say(args, "embedded virtual axes: homing first (fresh drives are un-homed)")
-        home(session, None, progress=lambda s: _say(args, s))
+    bring_up(session, want_home, say=lambda text: _say(args, text))
 
 
 def _positions_dict(values) -> dict[str, float]:
@@ -160,11 +169,35 @@ def _positions_dict(values) -> dict[str, float]:
             for n, v in zip(JOINT_NAMES, values, strict=True)}
 
 
-def _finish_recording(rec) -> str | None:
-    if rec is None:
-        return None
-    rec.close()
-    return str(rec.path)
+class _recording:
+    """Close the recording however the command ends, never masking why it ended.
+
+    A recording error (a full disk) while a motion is being aborted is reported on its own
+    line first and the abort (exit 3) stays the last line; after a command that finished, the
+    result is printed first and the recording error comes after it (:meth:`check`, exit 2).
+    """
+
+    def __init__(self, rec) -> None:
+        self.rec = rec
+        self.path = str(rec.path)
+        self.error: RecordingError | None = None
+
+    def __enter__(self) -> _recording:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            self.rec.close()
+        except RecordingError as err:
+            if exc is not None:
+                print(f"dockctl: {err}", file=sys.stderr)
+            else:
+                self.error = err
+
+    def check(self) -> None:
+        """Raise the recording's error, if it had one."""
+        if self.error is not None:
+            raise self.error
 
 
 # ---- verbs -------------------------------------------------------------------------------
@@ -180,23 +213,22 @@ def run_home(args) -> int:
         joints = [JOINT_NAMES.index(n) for n in names]
     bus = bus_from_args(args)
     rec = _open_recording(args, "home", cfg, mech, {"bus": bus.describe()})
-    try:
+    with _recording(rec) as guard:
         with _session(args, bus, cfg, mech, rec) as s:
             s.connect()
             s.enable()
             done = home(s, joints, progress=lambda t: _say(args, t))
             positions = s.axes.positions()
-    finally:
-        path = _finish_recording(rec)
-    out = {"homed": done, "positions": _positions_dict(positions), "recording": path}
+    out = {"homed": done, "positions": _positions_dict(positions), "recording": guard.path}
     print(json.dumps(out) if args.json else
-          f"homed {', '.join(done)}; recording {path}")
+          f"homed {', '.join(done)}; recording {guard.path}")
+    guard.check()
     return 0
 
 
 def run_jog(args) -> int:
     mech, cfg = _configs(args)
-    delta = _float(args.delta, "delta", above=-1e9)
+    delta = parse_float(args.delta, "delta", above=-1e9)
     axis = args.axis.strip()
     joint = None
     if args.unloaded:
@@ -209,9 +241,14 @@ def run_jog(args) -> int:
     elif axis.lower() not in POSE_AXES:
         raise InputError(f"unknown jog axis {axis!r}: x, y, z (mm), yaw, pitch, roll (deg); "
                          "a single joint needs --unloaded")
+    else:
+        limit = cfg.jog_max_mm if POSE_AXES[axis.lower()] < 3 else cfg.jog_max_deg
+        if abs(delta) > limit:  # before anything moves (homing included)
+            raise InputError(f"jog {axis} {delta:g}: beyond the jog limit ±{limit:g} "
+                             "(configs/machine.yaml tolerances)")
     bus = bus_from_args(args)
     rec = _open_recording(args, "jog", cfg, mech, {"bus": bus.describe()})
-    try:
+    with _recording(rec) as guard:
         with _session(args, bus, cfg, mech, rec) as s:
             _bring_up(s, args, args.home)
             if s.machine.state is not MachineState.HOMED:
@@ -222,134 +259,65 @@ def run_jog(args) -> int:
                 jog_pose(s, axis.lower(), delta)
             pose, _ = measured_pose(s)
             positions = s.axes.positions()
-    finally:
-        path = _finish_recording(rec)
     out = {"pose": pose.as_array().tolist(), "positions": _positions_dict(positions),
-           "recording": path}
-    print(json.dumps(out) if args.json else f"jog done: pose {pose}; recording {path}")
+           "recording": guard.path}
+    print(json.dumps(out) if args.json else f"jog done: pose {pose}; recording {guard.path}")
+    guard.check()
     return 0
 
 
-def _small(a: Pose, b: Pose) -> bool:
-    d = np.abs(a.as_array() - b.as_array())
-    return bool(np.all(d[:3] < MIN_MOVE_MM) and np.all(d[3:] < MIN_MOVE_DEG))
+def _planner_settings(args, cfg) -> PlannerSettings:
+    """The dock's planner settings, every value checked before anything starts."""
+    return PlannerSettings(
+        algorithm=parse_choice(args.algorithm, "algorithm", ALGORITHMS),
+        population=cfg.plan_population if args.population is None else
+        parse_int(args.population, "population", 4, MAX_POPULATION),
+        iterations=cfg.plan_iterations if args.iterations is None else
+        parse_int(args.iterations, "iterations", 1, MAX_ITERATIONS),
+        seed=parse_int(args.seed, "seed", 0, 2**32 - 1),
+        t_max_s=cfg.plan_t_max_s if args.t_max_s is None else
+        parse_float(args.t_max_s, "t-max-s", above=0.0, maximum=3600.0),
+        select=args.select)
 
 
-def _plan_move(args, s: Session, start: Pose, goal: Pose, select: str, what: str):
-    cfg = s.cfg
-    t_max = cfg.plan_t_max_s if args.t_max_s is None else _float(args.t_max_s, "--t-max-s",
-                                                                   above=0.0)
-    options = PlannerOptions(t_max_s=t_max)
-    _say(args, f"planning {what}: {start} -> {goal} (t_max {t_max:g} s)")
-    iterations = cfg.plan_iterations if args.iterations is None else \
-        _int(args.iterations, "--iterations", 1)
-    population = cfg.plan_population if args.population is None else \
-        _int(args.population, "--population", 4)
-    with _progress_bar(f"{args.algorithm} {what}", iterations) as tick:
-        result = plan_in_subprocess(start, goal, s.mech, args.algorithm, population,
-                                    iterations, _int(args.seed, "--seed", 0), options,
-                                    progress=tick)
-    point = result.selected if select == "average" else result.min_time
-    if s.recorder is not None:
-        doc = plan_document(result, s.cfg.stream_period_s, 0)
-        doc["segment"] = what
-        doc["selected_for_execution"] = select
-        s.recorder.plan(doc)
-    return point.trajectory, point.T_total_s
+def _dock_request(args, mech, cfg) -> DockRequest:
+    """Everything ``dock`` was asked, parsed and checked (reach included): exit 2 otherwise."""
+    start = loaded = None
+    if args.scenario:
+        scenario = load_scenario(args.scenario)
+        goal, start = scenario.goal_pose, scenario.start_pose
+    elif args.plan:
+        loaded = load_plan(args.plan)
+        goal = Pose.from_sequence([loaded.document["goal_pose"][k] for k in POSE_KEYS])
+    else:
+        goal = parse_pose(args.goal, "goal")
+    planner = _planner_settings(args, cfg)
+    check_reachable(mech, goal.as_array()[None, :], "goal")
+    if start is not None:
+        check_reachable(mech, start.as_array()[None, :], "start")
+    return DockRequest(goal=goal, planner=planner, start=start, plan=loaded, home=args.home)
 
 
 def run_dock(args) -> int:
     mech, cfg = _configs(args)
-    scenario = plan_dir = goal = None
-    if args.scenario:
-        scenario = load_scenario(args.scenario)
-        goal = scenario.goal_pose
-    elif args.plan:
-        plan_dir = load_plan(args.plan)
-        goal = Pose.from_sequence([plan_dir.document["goal_pose"][k] for k in
-                                   ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg",
-                                    "gamma_deg")])
-    else:
-        goal = parse_pose(args.goal, "goal")
-    from dockctl.host.planning import check_reachable
-
-    check_reachable(mech, goal.as_array()[None, :], "goal")
-    if scenario is not None:
-        check_reachable(mech, scenario.start_pose.as_array()[None, :], "start")
+    request = _dock_request(args, mech, cfg)
     bus = bus_from_args(args)
     rec = _open_recording(args, "dock", cfg, mech, {"bus": bus.describe(),
-                                                     "goal_pose": goal.as_array().tolist()})
-    t_start = time.monotonic()
-    summary: dict = {}
-    try:
+                                                     "goal_pose": request.goal.as_array().tolist()})
+    with _recording(rec) as guard:
         with _session(args, bus, cfg, mech, rec) as s:
-            _bring_up(s, args, args.home)
-            if s.machine.state is not MachineState.HOMED:
-                why = s.safety.position_lost or ", ".join(
-                    d.joint for d in s.axes.drives if not d.homed) + " un-homed"
-                raise MotionAborted(f"dock refused: machine is not homed ({why}; use --home)")
-            current, _ = measured_pose(s)
-            if scenario is not None and not _small(current, scenario.start_pose):
-                traj, _ = _plan_move(args, s, current, scenario.start_pose, "fastest", "approach")
-                rec.event(EventKind.MOTION, "segment approach")
-                with _progress_bar("approach", 1.0) as tick:
-                    run_stream(s, sample_trajectory(traj, cfg.stream_period_s),
-                               scenario.start_pose, "approach", progress=tick)
-                current, _ = measured_pose(s)
-            if plan_dir is not None:
-                start = plan_dir.document["start_pose"]
-                start_pose = Pose.from_sequence([start[k] for k in (
-                    "x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")])
-                d = np.abs(current.as_array() - start_pose.as_array())
-                if np.max(d[:3]) > cfg.plan_start_tolerance_mm or \
-                        np.max(d[3:]) > cfg.plan_start_tolerance_deg:
-                    raise InputError(f"plan starts at {start_pose}, machine stands at {current} "
-                                     f"(tolerance {cfg.plan_start_tolerance_mm} mm, "
-                                     f"{cfg.plan_start_tolerance_deg} deg)")
-                setpoints = resample_profile(plan_dir.times_s, plan_dir.joints,
-                                             cfg.stream_period_s)
-                planned = plan_dir.duration_s
-                rec.plan(dict(plan_dir.document, segment="dock"))
-            elif _small(current, goal):
-                raise InputError(f"already at the goal {goal}")
-            else:
-                traj, planned = _plan_move(args, s, current, goal, args.select, "dock")
-                setpoints = sample_trajectory(traj, cfg.stream_period_s)
-            setpoints[0] = s.axes.positions()  # the drives' own position, within quantisation
-            rec.event(EventKind.MOTION, "segment dock")
-            _say(args, f"docking: {planned:.2f} s planned")
-            with _progress_bar("docking", 1.0) as tick:
-                result = run_stream(s, setpoints, goal, "dock", progress=tick)
-            time.sleep(0.05)
-            pose, err = check_final_pose(s, goal)
-            rec.event(EventKind.MOTION, "final pose verified",
-                      error=[float(e) for e in err])
-            summary = {
-                "total_time_s": result.duration_s,
-                "planned_time_s": planned,
-                "wall_time_s": time.monotonic() - t_start,
-                "max_following_error": _positions_dict(result.max_following),
-                "max_support_span_error_mm": result.max_span_error_mm,
-                "final_pose": dict(zip(("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg",
-                                        "gamma_deg"), pose.as_array().tolist())),
-                "final_pose_error": dict(zip(("x_mm", "y_mm", "z_mm", "alpha_deg",
-                                              "beta_deg", "gamma_deg"), err.tolist())),
-                "feedback_periods_incomplete": result.periods_incomplete,
-                "feedback_frames_lost": result.feedback_frames_lost,
-            }
-    finally:
-        path = _finish_recording(rec)
-    summary["recording"] = path
+            summary = dock(s, request, say=lambda text: _say(args, text), bar=_progress_bar)
+    out = dict(summary.to_json(), recording=guard.path)
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(out))
     else:
-        fe = summary["max_following_error"]
-        print(f"dock done in {summary['total_time_s']:.2f} s (planned "
-              f"{summary['planned_time_s']:.2f} s)")
-        print("max following error: " + ", ".join(f"{k} {v:.4f}" for k, v in fe.items()))
-        print("final pose error: " + ", ".join(f"{k} {v:+.4f}"
-                                              for k, v in summary["final_pose_error"].items()))
-        print(f"recording: {path}")
+        print(f"dock done in {out['total_time_s']:.2f} s (planned {out['planned_time_s']:.2f} s)")
+        print("max following error: " + ", ".join(
+            f"{k} {v:.4f}" for k, v in out["max_following_error"].items()))
+        print("final pose error: " + ", ".join(
+            f"{k} {v:+.4f}" for k, v in out["final_pose_error"].items()))
+        print(f"recording: {guard.path}")
+    guard.check()
     return 0
 
 
@@ -404,19 +372,26 @@ def run_reset(args) -> int:
 
 
 def run_status(args) -> int:
-    """Passive status: heartbeats and SDO reads only (no NMT command, no enable)."""
+    """Status of every drive: listened (passive, default) or read by SDO (``--query``)."""
+    from dockctl.host.executor.status import status_report
+
     mech, cfg = _configs(args)
     with _session(args, bus_from_args(args), cfg, mech, None) as s:
-        s.listen()
-        rows = s.axes.read_status()
+        report = status_report(s, query=args.query)
     if args.json:
-        print(json.dumps({"drives": rows}))
-    else:
-        for r in rows:
-            pos = next(v for k, v in r.items() if k.startswith("position_"))
-            print(f"{r['joint']} node {r['node_id']}: NMT {r['nmt']}, {r['cia402']}, "
-                  f"{'homed' if r['homed'] else 'un-homed'}, position {pos:.4f}, "
-                  f"last fault {r['last_fault']}")
+        print(json.dumps(report.to_json()))
+        return 0
+    for d in report.drives:
+        pos = "?" if d.position is None else f"{d.position:.4f} {d.unit}"
+        homed = "?" if d.homed is None else ("homed" if d.homed else "un-homed")
+        print(f"{d.joint} node {d.node_id}: NMT {d.nmt}, {d.cia402 or 'state unknown'}, "
+              f"{homed}, position {pos}, last fault {d.last_fault or '?'}")
+    if report.support_span_error_mm is not None:
+        print(f"support span error {report.support_span_error_mm:+.3f} mm")
+    if any(d.source == "none" for d in report.drives):
+        print("drives in PRE-OPERATIONAL send no PDOs: --query reads them by SDO")
+    if report.other_master:
+        print(f"another host is driving the bus ({report.other_master})")
     return 0
 
 
@@ -459,7 +434,7 @@ def execute_recording(args, rec) -> dict:
     new = _open_recording(args, "replay", cfg, mech, {"bus": bus.describe(),
                                                       "source": str(rec.path), "rate": rate})
     total = 0.0
-    try:
+    with _recording(new) as guard:
         with _session(args, bus, cfg, mech, new) as s:
             _bring_up(s, args, args.home)
             if s.machine.state is not MachineState.HOMED:
@@ -479,6 +454,6 @@ def execute_recording(args, rec) -> dict:
                 new.event(EventKind.MOTION, f"segment replay {i + 1}")
                 result = run_stream(s, setpoints, None, "replay")
                 total += result.duration_s
-    finally:
-        path = _finish_recording(new)
-    return {"segments": len(segments), "duration_s": total, "rate": rate, "recording": path}
+    guard.check()
+    return {"segments": len(segments), "duration_s": total, "rate": rate,
+            "recording": guard.path}

@@ -52,6 +52,8 @@ ROTARY_JOINTS = (3, 7)
 SDO_TIMEOUT_S = 1.0
 SDO_RETRIES = 3
 STILL_INTERVAL_S = 0.05
+#: Host heartbeat periods listened to for another master before the first frame is sent.
+MASTER_LISTEN_PERIODS = 3
 
 
 def _sdo_error(drive: RemoteDrive, what: str, err: Exception) -> BusError:
@@ -172,9 +174,25 @@ class Axes:
         return rows
 
     def connect(self) -> None:
-        """Heartbeats of all eight, identity check, SDO configuration (NMT pre-operational)."""
-        self.start_host_heartbeat()
+        """Heartbeats of all eight, no other master, identity check (before configuration).
+
+        The host listens before it sends anything: a bus on which another host's heartbeat,
+        NMT or SYNC is heard belongs to that host (a running dock), and this one refuses to
+        touch the drives (only ``status`` and ``estop`` may run beside it).
+
+        Raises:
+            BusError: a drive not heard, another master on the bus, a drive not a KYCT drive.
+        """
+        started = time.monotonic()
         self.wait_heartbeats()
+        time.sleep(max(0.0, MASTER_LISTEN_PERIODS * self.cfg.host_heartbeat_period_s
+                       - (time.monotonic() - started)))
+        foreign = self.link.foreign_master
+        if foreign is not None:
+            raise BusError(f"another host is driving this bus ({foreign.what} heard): "
+                           "refusing to command the drives; only status and estop may run "
+                           "beside it")
+        self.start_host_heartbeat()
         self.attach_nodes()
         for d, node in zip(self.drives, self.nodes, strict=True):
             try:

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory as RuckigTrajectory
 
-from dockctl.protocol.cia402 import OpMode
 
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import InputError, MotionAborted
@@ -237,19 +236,6 @@ def run_stream(session: Session, setpoints: np.ndarray, goal: Pose | None, what:
 
 
 # ---- dock -----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class DockSummary:
-    """What the operator is told after a dock."""
-
-    total_time_s: float
-    planned_time_s: float
-    max_following: tuple[float, ...]
-    final_pose: tuple[float, ...]
-    final_pose_error: tuple[float, ...]
-    max_span_error_mm: float
-    recording: str | None
-
-
 def sample_trajectory(traj, period_s: float) -> np.ndarray:
     """Joint setpoints of a planned trajectory at the stream period (end held at T)."""
     T = traj.duration_s

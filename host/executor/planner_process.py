@@ -1,6 +1,6 @@
 """Run the planner in a separate process while the session's threads keep running.
 
-NOTES.md: one CPU-bound Python thread pushes the other threads' wake-ups to the 5 ms GIL switch
+docs/testing.md: one CPU-bound Python thread pushes the other threads' wake-ups to the 5 ms GIL switch
 interval and beyond; planning in the process that produces the host heartbeat (and, embedded,
 runs the virtual drives) starves both — the drives see the host heartbeat lost. So the
 optimiser runs in a child interpreter (``python -m dockctl.host.executor.planner_process``): the
@@ -18,6 +18,7 @@ import threading
 from collections.abc import Callable
 
 from dockctl.host.errors import PlanningError
+from dockctl.host.executor.priority import LOW_PRIORITY_LAUNCH, lower_priority
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.planning.plan import PlanResult, plan
 from dockctl.host.planning.pose import Pose
@@ -36,7 +37,8 @@ def plan_in_subprocess(start: Pose, goal: Pose, mechanism: Mechanism, algorithm:
         PlanningError if the child dies.
     """
     args = (start, goal, mechanism, algorithm, population, iterations, seed, options)
-    proc = subprocess.Popen([sys.executable, "-m", "dockctl.host.executor.planner_process"],
+    launch = LOW_PRIORITY_LAUNCH.format(module="dockctl.host.executor.planner_process")
+    proc = subprocess.Popen([sys.executable, "-c", launch],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
     errors: list[str] = []
@@ -73,6 +75,7 @@ def plan_in_subprocess(start: Pose, goal: Pose, mechanism: Mechanism, algorithm:
 
 
 def _child() -> int:
+    lower_priority()  # the optimiser must never take the CPU from the motion process
     args = pickle.loads(sys.stdin.buffer.read())
 
     def tick(t: int, total: int, n_eval: int) -> None:

@@ -217,7 +217,7 @@ class Session:
                 break
             if clock.newest_frame_s > sent_s + timeout:
                 break
-            time.sleep(0.0005)
+            time.sleep(0.002)  # the receive thread needs the GIL to take the reports in
         acks = [d.estop_ack_s for d in drives if d.estop_ack_s is not None]
         missing = [d.joint for d in drives if not acked(d)]
         # An ack older than our frame answered someone else's e-stop (another dockctl on a

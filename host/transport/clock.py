@@ -95,7 +95,9 @@ class BusClock:
     def silence_s(self, now_s: float | None = None) -> float:
         """Wall time since the newest frame was stamped (the bus or the host stood still)."""
         now_s = wall_time_s() if now_s is None else now_s
-        return math.inf if math.isnan(self.newest_frame_s) else max(0.0, now_s - self.newest_frame_s)
+        if math.isnan(self.newest_frame_s):
+            return math.inf
+        return max(0.0, now_s - self.newest_frame_s)
 
     def busy(self, now_s: float | None = None) -> bool:
         """Whether the receive thread handled a frame within :data:`BUSY_WINDOW_S`."""

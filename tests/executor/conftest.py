@@ -6,9 +6,17 @@ import pytest
 
 from dockctl.host.executor.config import load_machine_config
 from dockctl.host.executor.operations import home
+from dockctl.host.executor.priority import raised_priority
 from dockctl.host.planning import load_mechanism
 
 from executor_rig import open_session  # tests/executor/executor_rig.py
+
+
+@pytest.fixture(autouse=True)
+def motion_priority():
+    """Every motion here runs at the priority the CLI gives motion verbs (as deployed)."""
+    with raised_priority():
+        yield
 
 
 @pytest.fixture

@@ -1,0 +1,228 @@
+"""The dock operation: ``dock(session, request) -> DockSummary``.
+
+From the measured pose: an optional approach to a scenario's start pose (planned, fastest
+verified point), then the dock itself — planned from the measured pose with the requested
+planner settings, or a plan written by ``dockctl plan`` checked against the measured start —
+streamed, and the final pose verified. Every input has been checked by the caller (the CLI)
+before the session opened; what can only be known on the machine (the measured pose) is
+checked here before anything moves.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+
+from dockctl.host.devices.state import MachineState
+from dockctl.host.errors import InputError, MotionAborted
+from dockctl.host.executor.operations import (
+    check_final_pose,
+    home,
+    measured_pose,
+    resample_profile,
+    run_stream,
+    sample_trajectory,
+)
+from dockctl.host.executor.planner_process import plan_in_subprocess
+from dockctl.host.executor.session import Session
+from dockctl.host.planning import Pose
+from dockctl.host.planning.mechanism import JOINT_NAMES
+from dockctl.host.planning.output import plan_document
+from dockctl.host.planning.problem import PlannerOptions
+from dockctl.host.recording import EventKind
+
+MIN_MOVE_MM = 0.01
+MIN_MOVE_DEG = 0.001
+#: The dock summary's pose keys (plan.json's vocabulary).
+POSE_KEYS = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
+#: Algorithms ``dock`` can plan with.
+ALGORITHMS = ("lcssa", "ssa", "nsga2")
+
+Say = Callable[[str], None]
+Bar = Callable[[str, float], AbstractContextManager[Callable[..., None]]]
+
+
+@contextmanager
+def _no_bar(description: str, total: float) -> Iterator[Callable[..., None]]:
+    yield lambda *a, **k: None
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """How ``dock`` plans (configs/machine.yaml ``planning``, overridden on the command line)."""
+
+    algorithm: str
+    population: int
+    iterations: int
+    seed: int
+    t_max_s: float
+    select: str  # "average" (the paper's average-optimal point) or "fastest"
+
+
+@dataclass(frozen=True)
+class DockRequest:
+    """What to dock to.
+
+    Attributes:
+        goal: the goal pose.
+        planner: planner settings.
+        start: a scenario's start pose: approach it first (None: dock from where it stands).
+        plan: a plan loaded from ``dockctl plan`` output (None: plan on the machine).
+        home: home first (always on fresh embedded drives).
+    """
+
+    goal: Pose
+    planner: PlannerSettings
+    start: Pose | None = None
+    plan: object | None = None
+    home: bool = False
+
+
+@dataclass(frozen=True)
+class DockSummary:
+    """What the operator is told after a dock."""
+
+    total_time_s: float
+    planned_time_s: float
+    wall_time_s: float
+    max_following: tuple[float, ...]
+    max_span_error_mm: float
+    final_pose: tuple[float, ...]
+    final_pose_error: tuple[float, ...]
+    feedback_periods_incomplete: int
+    feedback_frames_lost: int
+    min_stream_margin_s: float
+    receive_backlog_p99_s: float
+
+    def to_json(self) -> dict:
+        units = ["deg" if n in ("J4", "J8") else "mm" for n in JOINT_NAMES]
+        return {
+            "total_time_s": self.total_time_s,
+            "planned_time_s": self.planned_time_s,
+            "wall_time_s": self.wall_time_s,
+            "max_following_error": {f"{n}_{u}": v for n, u, v in
+                                    zip(JOINT_NAMES, units, self.max_following, strict=True)},
+            "max_support_span_error_mm": self.max_span_error_mm,
+            "final_pose": dict(zip(POSE_KEYS, self.final_pose, strict=True)),
+            "final_pose_error": dict(zip(POSE_KEYS, self.final_pose_error, strict=True)),
+            "feedback_periods_incomplete": self.feedback_periods_incomplete,
+            "feedback_frames_lost": self.feedback_frames_lost,
+            # inf: the whole profile fitted in the lookahead (no margin to run out)
+            "min_stream_margin_s": _finite_or_none(self.min_stream_margin_s),
+            "receive_backlog_p99_s": self.receive_backlog_p99_s,
+        }
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def bring_up(session: Session, want_home: bool, say: Say = print) -> None:
+    """Connect, enable, and home if asked (always on fresh embedded drives)."""
+    session.connect()
+    session.enable()
+    if want_home or session.bus_config.embedded:
+        if session.bus_config.embedded:
+            say("embedded virtual axes: homing first (fresh drives are un-homed)")
+        home(session, None, progress=say)
+
+
+def require_homed(session: Session, verb: str) -> None:
+    """Refuse a motion on an un-homed machine, naming why.
+
+    Raises:
+        MotionAborted: not homed (with the joints or the lost-position reason).
+    """
+    if session.machine.state is MachineState.HOMED:
+        return
+    why = session.safety.position_lost or ", ".join(
+        d.joint for d in session.axes.drives if not d.homed) + " un-homed"
+    raise MotionAborted(f"{verb} refused: machine is not homed ({why}; use --home)")
+
+
+def _small(a: Pose, b: Pose) -> bool:
+    d = np.abs(a.as_array() - b.as_array())
+    return bool(np.all(d[:3] < MIN_MOVE_MM) and np.all(d[3:] < MIN_MOVE_DEG))
+
+
+def plan_move(session: Session, start: Pose, goal: Pose, settings: PlannerSettings,
+              select: str, what: str, say: Say = print, bar: Bar = _no_bar):
+    """Plan ``start -> goal`` in the planner child process; record the plan; (trajectory, T)."""
+    say(f"planning {what}: {start} -> {goal} (t_max {settings.t_max_s:g} s)")
+    with bar(f"{settings.algorithm} {what}", settings.iterations) as tick:
+        result = plan_in_subprocess(start, goal, session.mech, settings.algorithm,
+                                    settings.population, settings.iterations, settings.seed,
+                                    PlannerOptions(t_max_s=settings.t_max_s), progress=tick)
+    point = result.selected if select == "average" else result.min_time
+    doc = plan_document(result, session.cfg.stream_period_s, 0)
+    doc["segment"] = what
+    doc["selected_for_execution"] = select
+    session.recorder.plan(doc)
+    return point.trajectory, point.T_total_s
+
+
+def _given_plan(session: Session, current: Pose, loaded) -> tuple[np.ndarray, float]:
+    """A plan from ``dockctl plan``: its start must be where the machine stands."""
+    cfg = session.cfg
+    start = loaded.document["start_pose"]
+    start_pose = Pose.from_sequence([start[k] for k in POSE_KEYS])
+    d = np.abs(current.as_array() - start_pose.as_array())
+    if np.max(d[:3]) > cfg.plan_start_tolerance_mm or np.max(d[3:]) > cfg.plan_start_tolerance_deg:
+        raise InputError(f"plan starts at {start_pose}, machine stands at {current} "
+                         f"(tolerance {cfg.plan_start_tolerance_mm} mm, "
+                         f"{cfg.plan_start_tolerance_deg} deg)")
+    setpoints = resample_profile(loaded.times_s, loaded.joints, cfg.stream_period_s)
+    session.recorder.plan(dict(loaded.document, segment="dock"))
+    return setpoints, loaded.duration_s
+
+
+def dock(session: Session, request: DockRequest, say: Say = print,
+         bar: Bar = _no_bar) -> DockSummary:
+    """Home if needed, approach, plan, stream, verify.
+
+    Raises:
+        MotionAborted: not homed, E-STOP, or the final pose outside tolerance.
+        InputError: already at the goal, or a given plan that does not start here.
+    """
+    t_start = time.monotonic()
+    cfg, rec = session.cfg, session.recorder
+    bring_up(session, request.home, say)
+    require_homed(session, "dock")
+    current, _ = measured_pose(session)
+    if request.start is not None and not _small(current, request.start):
+        traj, _ = plan_move(session, current, request.start, request.planner, "fastest",
+                            "approach", say, bar)
+        rec.event(EventKind.MOTION, "segment approach")
+        with bar("approach", 1.0) as tick:
+            run_stream(session, sample_trajectory(traj, cfg.stream_period_s), request.start,
+                       "approach", progress=tick)
+        current, _ = measured_pose(session)
+    if request.plan is not None:
+        setpoints, planned = _given_plan(session, current, request.plan)
+    elif _small(current, request.goal):
+        raise InputError(f"already at the goal {request.goal}")
+    else:
+        traj, planned = plan_move(session, current, request.goal, request.planner,
+                                  request.planner.select, "dock", say, bar)
+        setpoints = sample_trajectory(traj, cfg.stream_period_s)
+    setpoints[0] = session.axes.positions()  # the drives' own position, within quantisation
+    rec.event(EventKind.MOTION, "segment dock")
+    say(f"docking: {planned:.2f} s planned")
+    with bar("docking", 1.0) as tick:
+        result = run_stream(session, setpoints, request.goal, "dock", progress=tick)
+    time.sleep(0.05)
+    pose, err = check_final_pose(session, request.goal)
+    rec.event(EventKind.MOTION, "final pose verified", error=[float(e) for e in err])
+    return DockSummary(
+        total_time_s=result.duration_s, planned_time_s=planned,
+        wall_time_s=time.monotonic() - t_start,
+        max_following=result.max_following, max_span_error_mm=result.max_span_error_mm,
+        final_pose=tuple(pose.as_array().tolist()), final_pose_error=tuple(err.tolist()),
+        feedback_periods_incomplete=result.periods_incomplete,
+        feedback_frames_lost=result.feedback_frames_lost,
+        min_stream_margin_s=result.min_margin_s, receive_backlog_p99_s=result.backlog_p99_s)
