@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "dockctl.host.cli.plan",
     "dockctl.host.cli.machine",
     "dockctl.host.cli.replay",
+    "dockctl.host.cli.fit",
 )
 
 

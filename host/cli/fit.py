@@ -1,0 +1,78 @@
+"""``dockctl fit FILE``: the current pose, the docking goal and their uncertainty, offline.
+
+Reads a measurement file (docs/fitting.md), fits both segments and prints the current pose,
+the goal (standoff) and contact poses, the residuals and the Monte Carlo 1 sigma; ``--json``
+prints the whole result. Any refusal is one line on stderr and exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from dockctl.host.errors import InputError
+from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``fit`` sub-command."""
+    p = subparsers.add_parser(
+        "fit", help="fit a measurement file: current pose, docking goal, residuals, 1 sigma",
+        description="Fit the targets of a measurement file (docs/fitting.md) and print the "
+        "moving segment's current pose, the docking goal (short of contact by the standoff), "
+        "the per-point residuals and the goal's Monte Carlo 1 sigma. Offline: no bus.")
+    p.add_argument("file", metavar="FILE", help="measurement file (YAML)")
+    p.add_argument("--json", action="store_true", help="print the whole result as JSON")
+    p.add_argument("--mechanism", metavar="FILE", help="mechanism YAML for the reach check "
+                   "(default configs/mechanism.yaml)")
+    p.add_argument("--encoder-pose", metavar="X,Y,Z,A,B,G",
+                   help="the encoders' pose (mm, deg): refuse a fit that disagrees with it")
+    p.add_argument("--residual-tolerance-mm", default="0.2", metavar="MM",
+                   help="refuse a target farther than this from its fit (default 0.2)")
+    p.add_argument("--trials", default="200", metavar="N",
+                   help="Monte Carlo trials for the 1 sigma (default 200)")
+    p.add_argument("--seed", default="0", metavar="N", help="Monte Carlo seed (default 0)")
+    p.set_defaults(func=run_fit)
+
+
+def _fmt_pose(values) -> str:
+    return ", ".join(f"{v:.4f}" for v in values)
+
+
+def run_fit(args: argparse.Namespace) -> int:
+    """Parse, fit, print."""
+    from dockctl.host.cli.plan import _float, _int, parse_pose
+    from dockctl.host.fitting import FitOptions, fit_measurement, load_measurement
+    from dockctl.host.planning.mechanism import load_mechanism
+
+    options = FitOptions(
+        residual_tolerance_mm=_float(args.residual_tolerance_mm, "residual-tolerance-mm", 0.0),
+        trials=_int(args.trials, "trials", 2), seed=_int(args.seed, "seed", 0))
+    if options.trials > 100_000:
+        raise InputError(f"--trials: at most 100000, got {options.trials}")
+    encoder = None if args.encoder_pose is None else parse_pose(args.encoder_pose,
+                                                                "encoder-pose")
+    mechanism = load_mechanism(Path(args.mechanism) if args.mechanism else
+                               DEFAULT_MECHANISM_PATH)
+    result = fit_measurement(load_measurement(args.file), mechanism, options, encoder)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=1))
+        return 0
+    print(f"current pose  [{_fmt_pose(result.current_pose.as_array())}]  ± [{_fmt_pose(result.current_sigma)}]")
+    print(f"goal pose     [{_fmt_pose(result.goal_pose.as_array())}]  ± [{_fmt_pose(result.goal_sigma)}]")
+    print(f"contact pose  [{_fmt_pose(result.contact_pose.as_array())}]  "
+          f"(standoff {result.standoff_mm:g} mm along the segment axis)")
+    print("  (x, y, z mm, alpha, beta, gamma deg; ± is the Monte Carlo 1 sigma over "
+          f"{result.trials} trials, seed {result.seed})")
+    for group in (result.reference, result.mating, result.moving):
+        if group is None:
+            continue
+        worst = max(group.residuals, key=lambda r: r.residual_mm)
+        unused = f", not measured: {', '.join(group.unused)}" if group.unused else ""
+        print(f"{group.group:9s} residuals RMS {group.rms_mm:.4f} mm, max {group.max_mm:.4f} "
+              f"mm ({worst.name}), {len(group.residuals)} points{unused}")
+    if result.encoder_pose is not None:
+        print(f"encoder pose agrees: {result.encoder_difference_mm:.4f} mm / "
+              f"{result.encoder_difference_deg:.5f} deg apart")
+    return 0

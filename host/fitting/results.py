@@ -1,0 +1,132 @@
+"""Results of a position fit: frozen dataclasses with a ``to_json()`` dict (mm, degrees)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from dockctl.host.planning.pose import POSE_FIELDS, Pose
+
+
+def pose_json(pose: Pose | None) -> dict[str, float] | None:
+    """A pose as a dict keyed by the pose field names (None stays None)."""
+    if pose is None:
+        return None
+    return {name: getattr(pose, name) for name in POSE_FIELDS}
+
+
+def _sigma_json(sigma: tuple[float, ...]) -> dict[str, float | None]:
+    """1 sigma per pose field; None where no Monte Carlo was run (JSON has no NaN)."""
+    return {n: None if math.isnan(v) else v for n, v in zip(POSE_FIELDS, sigma)}
+
+
+@dataclass(frozen=True)
+class PointResidual:
+    """How far one measured target lies from its fitted nominal position.
+
+    Attributes:
+        group: ``reference``, ``mating`` or ``moving``.
+        name: the target's name.
+        residual_mm: |measured - fitted nominal|, mm (world frame).
+        delta_mm: measured - fitted nominal, (x, y, z) mm in the world frame.
+    """
+
+    group: str
+    name: str
+    residual_mm: float
+    delta_mm: tuple[float, float, float]
+
+    def to_json(self) -> dict:
+        """The residual as a JSON-ready dict."""
+        return {"group": self.group, "name": self.name, "residual_mm": self.residual_mm,
+                "delta_mm": list(self.delta_mm)}
+
+
+@dataclass(frozen=True)
+class GroupFit:
+    """The rigid fit of one group of targets.
+
+    Attributes:
+        group: ``reference``, ``mating`` or ``moving``.
+        pose: the group's frame in the world frame (for ``reference``: the instrument frame).
+        residuals: one per usable point.
+        rms_mm, max_mm: RMS and largest residual, mm.
+        unused: names of the points that were not measured.
+    """
+
+    group: str
+    pose: Pose
+    residuals: tuple[PointResidual, ...]
+    rms_mm: float
+    max_mm: float
+    unused: tuple[str, ...]
+
+    def to_json(self) -> dict:
+        """The group fit as a JSON-ready dict."""
+        return {"pose": pose_json(self.pose), "rms_mm": self.rms_mm, "max_mm": self.max_mm,
+                "points": [r.to_json() for r in self.residuals], "unused": list(self.unused)}
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Everything ``dockctl fit`` computes from one measurement file.
+
+    Attributes:
+        source: the measurement file.
+        instrument_pose: the instrument frame in the world frame (given or fitted).
+        reference: the instrument-frame fit, None when the file gave the transform.
+        mating, moving: the two segments' fits.
+        current_pose: the moving segment's pose now (our pose convention).
+        contact_pose: the pose that puts the moving interface onto the mating one.
+        goal_pose: the contact pose backed off by the standoff along the segment axis.
+        standoff_mm: that distance, mm.
+        insertion_axis: unit vector (world) the segment travels from goal to contact.
+        goal_sigma, current_sigma: Monte Carlo 1 sigma per pose component (mm, deg).
+        trials, seed: the Monte Carlo's size and seed.
+        encoder_pose: the encoders' pose it was checked against, if any.
+        encoder_difference_mm, encoder_difference_deg: |Δxyz| and max |Δangle| to it.
+    """
+
+    source: str
+    instrument_pose: Pose
+    reference: GroupFit | None
+    mating: GroupFit
+    moving: GroupFit
+    current_pose: Pose
+    contact_pose: Pose
+    goal_pose: Pose
+    standoff_mm: float
+    insertion_axis: tuple[float, float, float]
+    goal_sigma: tuple[float, ...]
+    current_sigma: tuple[float, ...]
+    trials: int
+    seed: int
+    encoder_pose: Pose | None = None
+    encoder_difference_mm: float | None = None
+    encoder_difference_deg: float | None = None
+
+    def residuals(self) -> tuple[PointResidual, ...]:
+        """Every usable point's residual, all groups."""
+        groups = [g for g in (self.reference, self.mating, self.moving) if g is not None]
+        return tuple(r for g in groups for r in g.residuals)
+
+    def to_json(self) -> dict:
+        """The whole result as a JSON-ready dict (what ``dockctl fit --json`` prints)."""
+        return {
+            "source": self.source,
+            "current_pose": pose_json(self.current_pose),
+            "goal_pose": pose_json(self.goal_pose),
+            "contact_pose": pose_json(self.contact_pose),
+            "standoff_mm": self.standoff_mm,
+            "insertion_axis": list(self.insertion_axis),
+            "goal_sigma": _sigma_json(self.goal_sigma),
+            "current_sigma": _sigma_json(self.current_sigma),
+            "monte_carlo": {"trials": self.trials, "seed": self.seed},
+            "instrument_pose": pose_json(self.instrument_pose),
+            "reference": None if self.reference is None else self.reference.to_json(),
+            "mating": self.mating.to_json(),
+            "moving": self.moving.to_json(),
+            "encoder_pose": pose_json(self.encoder_pose),
+            "encoder_difference_mm": self.encoder_difference_mm,
+            "encoder_difference_deg": self.encoder_difference_deg,
+        }
