@@ -115,13 +115,48 @@ def _group_fit(group: _Group, sol: _Solution) -> GroupFit:
     )
 
 
-def _check_residuals(fits: list[GroupFit], tolerance_mm: float) -> None:
+def _deleted_residuals(group: _Group, sol: _Solution, weights: np.ndarray) -> np.ndarray:
+    """Each point's distance from the fit of the other points of its group, (N,) mm.
+
+    A bumped target pulls a least-squares fit towards itself and spreads its error over its
+    neighbours (with 5 points the largest residual can sit on another point); left out of
+    the fit it stands out alone. NaN where the other points cannot fix a pose.
+    """
+    out = np.full(len(group.names), np.nan)
+    for i in range(len(group.names)):
+        keep = np.arange(len(group.names)) != i
+        try:
+            check_geometry(group.name, [n for n, k in zip(group.names, keep) if k],
+                           group.nominal_mm[keep])
+        except FitError:
+            continue
+        if group.name == "reference":
+            frame = fit_rigid(group.measured_mm[keep], group.nominal_mm[keep], weights[keep])
+            out[i] = np.linalg.norm(frame.apply(group.measured_mm[i]) - group.nominal_mm[i])
+        else:
+            world = sol.instrument.apply(group.measured_mm)
+            seg = fit_rigid(group.nominal_mm[keep], world[keep], weights[keep])
+            out[i] = np.linalg.norm(world[i] - seg.apply(group.nominal_mm[i]))
+    return out
+
+
+def _check_residuals(groups: dict[str, _Group], fits: list[GroupFit], sol: _Solution,
+                     weights: dict[str, np.ndarray], tolerance_mm: float) -> None:
     worst = max((r for g in fits for r in g.residuals), key=lambda r: r.residual_mm)
-    if worst.residual_mm > tolerance_mm:
-        raise FitError(
-            f"{worst.group} point {worst.name} is {worst.residual_mm:.3f} mm from its fitted "
-            f"position (tolerance {tolerance_mm:g} mm): a bumped or moved target; re-measure "
-            "it or leave its measured_mm out")
+    if worst.residual_mm <= tolerance_mm:
+        return
+    group = groups[worst.group]
+    deleted = _deleted_residuals(group, sol, weights[worst.group])
+    if np.all(np.isnan(deleted)):
+        culprit, off = worst.name, worst.residual_mm
+    else:
+        k = int(np.nanargmax(deleted))
+        culprit, off = group.names[k], float(deleted[k])
+    raise FitError(
+        f"{worst.group} point {culprit} is {off:.3f} mm off the fit of the other points "
+        f"(largest residual {worst.residual_mm:.3f} mm at {worst.name}, tolerance "
+        f"{tolerance_mm:g} mm): a bumped or moved target; re-measure it or leave its "
+        "measured_mm out")
 
 
 def _check_encoders(current: Pose, encoder: Pose, options: FitOptions) -> tuple[float, float]:
@@ -185,7 +220,7 @@ def fit_measurement(m: Measurement, mechanism: Mechanism, options: FitOptions = 
     measured = {name: g.measured_mm for name, g in groups.items()}
     sol = _solve(m, groups, measured, weights)
     fits = [_group_fit(g, sol) for g in groups.values()]
-    _check_residuals(fits, options.residual_tolerance_mm)
+    _check_residuals(groups, fits, sol, weights, options.residual_tolerance_mm)
     goal, contact, current = sol.goal.pose(), sol.contact.pose(), sol.moving.pose()
     check_reachable(mechanism, goal.as_array(), "fitted goal pose")
     check_reachable(mechanism, contact.as_array(), "fitted contact pose")
