@@ -81,7 +81,7 @@ class AlignSettings:
     """
 
     tolerance_mm: float = 0.02
-    tolerance_deg: float = 0.002
+    tolerance_deg: float = 0.005
     max_iterations: int = 3
     max_correction_mm: float = 2.0
     max_correction_deg: float = 0.2

@@ -268,7 +268,9 @@ def load_measurement(path: str | Path) -> Measurement:
     except RecursionError as err:
         raise ConfigError(f"{path}: malformed YAML: nesting too deep") from err
     except ValueError as err:  # e.g. an integer of more digits than Python converts
-        raise ConfigError(_one_line(f"{path}: malformed YAML: {err}")) from err
+        problem = ("a number has more digits than can be read" if "digits" in str(err)
+                   else str(err))
+        raise ConfigError(_one_line(f"{path}: malformed YAML: {problem}")) from err
     fmt = top.str("format")
     if fmt != FORMAT:
         raise top.error("format", f"expected {FORMAT!r}, got {_short(fmt)}")
