@@ -77,6 +77,9 @@ class AlignSettings:
         max_iterations: measurements at most (each may be followed by one jog).
         max_correction_mm, max_correction_deg: a larger correction is a fault, not jogged.
         target: which fitted pose to align to.
+        average_target: the mating segment does not move while aligning, so every
+            measurement re-measures the same target: aim at the mean of the targets fitted
+            so far (its noise falls as 1/sqrt(n)) rather than at the latest alone.
         fit: options of every fit.
     """
 
@@ -86,6 +89,7 @@ class AlignSettings:
     max_correction_mm: float = 2.0
     max_correction_deg: float = 0.2
     target: AlignTarget = AlignTarget.STANDOFF
+    average_target: bool = True
     fit: FitOptions = FitOptions(trials=0)
 
     def __post_init__(self) -> None:
@@ -143,9 +147,14 @@ class AlignResult:
         return {"converged": self.converged, "iterations": [i.to_json() for i in self.iterations]}
 
 
-def _iteration(index: int, fit: FitResult, settings: AlignSettings) -> AlignIteration:
-    target = fit.goal_pose if settings.target is AlignTarget.STANDOFF else fit.contact_pose
-    d = pose_difference(target.as_array(), fit.current_pose.as_array())
+def _target(fit: FitResult, settings: AlignSettings) -> np.ndarray:
+    pose = fit.goal_pose if settings.target is AlignTarget.STANDOFF else fit.contact_pose
+    return pose.as_array()
+
+
+def _iteration(index: int, fit: FitResult, target_pose: np.ndarray) -> AlignIteration:
+    target = Pose.from_sequence(target_pose.tolist())
+    d = pose_difference(target_pose, fit.current_pose.as_array())
     return AlignIteration(
         index=index, source=fit.source, current_pose=fit.current_pose, target_pose=target,
         correction=tuple(float(v) for v in d), error_mm=float(np.linalg.norm(d[:3])),
@@ -176,11 +185,18 @@ def align(measure: Callable[[], str | Path | Measurement], jog: Callable[[Pose],
         FitError, ReachError, ConfigError: a measurement that cannot be fitted.
     """
     records: list[AlignIteration] = []
+    targets: list[np.ndarray] = []
     for index in range(1, settings.max_iterations + 1):
         got = measure()
         m = got if isinstance(got, Measurement) else load_measurement(got)
         enc = encoder_pose() if encoder_pose is not None else None
-        it = _iteration(index, fit_measurement(m, mechanism, settings.fit, enc), settings)
+        fit = fit_measurement(m, mechanism, settings.fit, enc)
+        targets.append(_target(fit, settings))
+        if settings.average_target:  # small spreads: the componentwise mean, angles unwrapped
+            target = targets[0] + pose_difference(np.array(targets), targets[0]).mean(axis=0)
+        else:
+            target = targets[-1]
+        it = _iteration(index, fit, target)
         logger.info("align %d: error %.4f mm / %.5f deg", index, it.error_mm, it.error_deg)
         if it.error_mm <= settings.tolerance_mm and it.error_deg <= settings.tolerance_deg:
             records.append(it)
