@@ -166,13 +166,18 @@ def measure(config: TrackerConfig, true_pose: tuple[float, ...], seed: int = 0) 
 
 
 def write_measurement(config: TrackerConfig, true_pose: tuple[float, ...], out: str | Path,
-                      seed: int = 0) -> Path:
-    """Write the measurement file for a true pose atomically (never half-written)."""
+                      seed: int = 0, origin: str | None = None) -> Path:
+    """Write the measurement file for a true pose atomically (never half-written).
+
+    Args:
+        origin: what made the file, for its first (comment) line; default the pose and seed.
+    """
     out = Path(out)
-    pose = ",".join(f"{v:g}" for v in true_pose)
-    text = ("# written by the virtual tracker: python -m dockctl.virtual_axes.tracker "
-            f"--true-pose {pose} --seed {seed}\n" + yaml.safe_dump(measure(config, true_pose, seed), sort_keys=False,
-                             default_flow_style=None, width=100))
+    if origin is None:
+        origin = (f"true pose {','.join(f'{v:.10g}' for v in true_pose)}, seed {seed}")
+    document = yaml.safe_dump(measure(config, true_pose, seed), sort_keys=False,
+                              default_flow_style=None, width=100)
+    text = f"# written by the virtual tracker: {origin}\n{document}"
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
@@ -210,7 +215,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         config = load_tracker_config(args.config)
-        write_measurement(config, _parse_pose(args.true_pose), args.out, args.seed)
+        origin = (f"python -m dockctl.virtual_axes.tracker --true-pose {args.true_pose} "
+                  f"--seed {args.seed}" + (f" --config {args.config}" if args.config else ""))
+        write_measurement(config, _parse_pose(args.true_pose), args.out, args.seed, origin)
     except ConfigError as err:
         print(f"tracker: {err}", file=sys.stderr)
         return 2

@@ -59,8 +59,9 @@ def run_fit(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result.to_json(), indent=1))
         return 0
-    print(f"current pose  [{_fmt_pose(result.current_pose.as_array())}]  ± [{_fmt_pose(result.current_sigma)}]")
-    print(f"goal pose     [{_fmt_pose(result.goal_pose.as_array())}]  ± [{_fmt_pose(result.goal_sigma)}]")
+    for label, pose, sigma in (("current pose ", result.current_pose, result.current_sigma),
+                               ("goal pose    ", result.goal_pose, result.goal_sigma)):
+        print(f"{label} [{_fmt_pose(pose.as_array())}]  ± [{_fmt_pose(sigma)}]")
     print(f"contact pose  [{_fmt_pose(result.contact_pose.as_array())}]  "
           f"(standoff {result.standoff_mm:g} mm along the segment axis)")
     print("  (x, y, z mm, alpha, beta, gamma deg; ± is the Monte Carlo 1 sigma over "

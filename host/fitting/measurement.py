@@ -24,6 +24,9 @@ FORMAT = "dockctl.measurement/1"
 """The value of the ``format`` key of every measurement file this version reads."""
 
 MAX_POINTS = 1000
+MAX_FILE_BYTES = 4_000_000  # 1000 points are about 120 kB
+MAX_FLOW_DEPTH = 32  # the format needs 3 ([{...}] of a point list)
+MAX_INDENT = 200
 MAX_COORD_MM = 1e6  # 1 km: anything larger is a unit mistake, not a measurement
 CSV_HEADER = ("name", "nominal_x_mm", "nominal_y_mm", "nominal_z_mm",
               "measured_x_mm", "measured_y_mm", "measured_z_mm")
@@ -238,14 +241,34 @@ def _instrument(sec: Section, base: Path) -> tuple[str, Accuracy, Pose | None, t
     return name, accuracy, pose, refs
 
 
-def _decode_check(path: Path) -> None:
+def _precheck(path: Path) -> None:
+    """Refuse what would make the YAML parser slow or crash before it sees it.
+
+    PyYAML's scanner costs O(depth²) on nested flow collections (1000 levels: 3 s here) and
+    recurses once per level: a file that is binary, huge or nested deeper than any
+    measurement file needs is refused first.
+    """
     try:
-        path.read_bytes().decode("utf-8")
+        data = path.read_bytes()
     except OSError:
         return  # the YAML loader reports it
+    if len(data) > MAX_FILE_BYTES:
+        raise ConfigError(f"{path}: {len(data)} bytes, a measurement file has at most "
+                          f"{MAX_FILE_BYTES}")
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError as err:
         raise ConfigError(f"{path}: not a YAML text file (invalid UTF-8 at byte {err.start})") \
             from err
+    depth = 0
+    for line_no, line in enumerate(text.splitlines(), start=1):
+        if len(line) - len(line.lstrip(" ")) > MAX_INDENT:
+            raise ConfigError(f"{path}:{line_no}: indented more than {MAX_INDENT} columns")
+        for ch in line:  # brackets inside quoted strings count too: harmless for this format
+            depth = depth + 1 if ch in "[{" else max(depth - 1, 0) if ch in "]}" else depth
+            if depth > MAX_FLOW_DEPTH:
+                raise ConfigError(f"{path}:{line_no}: nested more than {MAX_FLOW_DEPTH} "
+                                  "levels deep")
 
 
 def load_measurement(path: str | Path) -> Measurement:
@@ -262,7 +285,7 @@ def load_measurement(path: str | Path) -> Measurement:
             missing key, a value of the wrong shape, not finite or out of range.
     """
     path = Path(path)
-    _decode_check(path)
+    _precheck(path)
     try:
         top = Section(load_yaml_mapping(path), path, "")
     except RecursionError as err:

@@ -133,13 +133,17 @@ def test_measure_command_writes_a_file(tmp_path: Path) -> None:
     (f"{sys.executable} -c 'import sys; print(\"no target\", file=sys.stderr); sys.exit(3)' "
      "{out}", AlignmentFault, "exited 3: no target"),
     (f"{sys.executable} -c 'pass' {{out}}", AlignmentFault, "wrote nothing"),
-    (f"{sys.executable} -c 'import time; time.sleep(30)' {{out}}", AlignmentFault,
-     "timed out after 0.5 s"),
 ])
 def test_measure_command_failures(tmp_path: Path, command: str, error, words: str) -> None:
     with pytest.raises(error) as err:
-        run_measure_command(command, tmp_path / "m.yaml", timeout_s=0.5)
+        run_measure_command(command, tmp_path / "m.yaml", timeout_s=60)
     assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_measure_command_timeout(tmp_path: Path) -> None:
+    command = f"{sys.executable} -c 'import time; time.sleep(30)' {{out}}"
+    with pytest.raises(AlignmentFault, match="timed out after 0.5 s"):
+        run_measure_command(command, tmp_path / "m.yaml", timeout_s=0.5)
 
 
 def test_measure_command_refuses_an_existing_file(tmp_path: Path) -> None:

@@ -82,9 +82,15 @@ CASES = {
                       "accuracy of zero"),
     "binary file": (_raw(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe"), "not a YAML text file"),
     "control characters": (_raw("format: \x00\x01\x02"), "malformed YAML"),
-    "5000-deep nesting": (_raw("a: " + "[" * 5000 + "]" * 5000), "nesting too deep"),
+    "5000-deep nesting": (_raw("a: " + "[" * 5000 + "]" * 5000), "bad.yaml:1: nested more "
+                          "than 32 levels deep"),
     "5000-deep mapping": (_raw("a:\n" + "".join(" " * i + "b:\n" for i in range(1, 5000))),
-                          "bad.yaml"),
+                          "12512500 bytes, a measurement file has at most 4000000"),
+    "300-deep mapping": (_raw("a:\n" + "".join(" " * i + "b:\n" for i in range(1, 300))),
+                         "bad.yaml:202: indented more than 200 columns"),
+    "deep mapping, narrow": (_raw("a:\n" + "".join(" " * (i % 150) + "- b:\n"
+                                                   for i in range(1, 3000))), "bad.yaml"),
+    "huge file": (_raw("# " + "x" * 4_000_000), "at most 4000000"),
     "400-digit integer": (_edit("standoff_mm: 20.0", "standoff_mm: " + "9" * 400),
                           "standoff_mm: 999"),
     "400-digit coordinate": (_edit("nominal_mm: [-1300.0,", "nominal_mm: [" + "7" * 400 + ","),
