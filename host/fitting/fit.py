@@ -106,7 +106,7 @@ def _group_fit(group: _Group, sol: _Solution) -> GroupFit:
     pose = {"reference": sol.instrument, "mating": sol.mating, "moving": sol.moving}[group.name]
     return GroupFit(
         group=group.name,
-        pose=pose.pose(),
+        pose=tuple(float(v) for v in pose.pose_array()),
         residuals=tuple(PointResidual(group.name, n, float(r), tuple(float(v) for v in d))
                         for n, r, d in zip(group.names, norms, delta)),
         rms_mm=float(np.sqrt(np.mean(norms**2))),
@@ -231,7 +231,7 @@ def fit_measurement(m: Measurement, mechanism: Mechanism, options: FitOptions = 
     by_name = {g.group: g for g in fits}
     axis = m.insertion.sign * sol.contact.axis()
     return FitResult(
-        source=m.source, instrument_pose=sol.instrument.pose(),
+        source=m.source, instrument_pose=tuple(float(v) for v in sol.instrument.pose_array()),
         reference=by_name.get("reference"), mating=by_name["mating"], moving=by_name["moving"],
         current_pose=current, contact_pose=contact, goal_pose=goal, standoff_mm=m.standoff_mm,
         insertion_axis=tuple(float(v) for v in axis),

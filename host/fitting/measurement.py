@@ -101,7 +101,7 @@ class Measurement:
     source: str
     instrument: str
     accuracy: Accuracy
-    instrument_pose: Pose | None
+    instrument_pose: tuple[float, ...] | None
     reference_points: tuple[Point, ...]
     mating_points: tuple[Point, ...]
     contact_pose: Pose
@@ -221,7 +221,8 @@ def _points(sec: Section, key: str, base: Path) -> tuple[Point, ...]:
     return tuple(points)
 
 
-def _instrument(sec: Section, base: Path) -> tuple[str, Accuracy, Pose | None, tuple[Point, ...]]:
+def _instrument(sec: Section, base: Path
+                ) -> tuple[str, Accuracy, tuple[float, ...] | None, tuple[Point, ...]]:
     name = sec.str("name", "")
     acc = sec.section("accuracy")
     accuracy = Accuracy(
@@ -235,7 +236,7 @@ def _instrument(sec: Section, base: Path) -> tuple[str, Accuracy, Pose | None, t
     if sec.has("pose") == sec.has("reference_points"):
         raise sec.error("pose", "give exactly one of pose (the instrument frame in the world "
                         "frame) or reference_points (world points it is fitted from)")
-    pose = _pose(sec, "pose") if sec.has("pose") else None
+    pose = _vector(sec, "pose", 6) if sec.has("pose") else None  # any attitude, ±90° pitch too
     refs = _points(sec, "reference_points", base) if sec.has("reference_points") else ()
     sec.finish()
     return name, accuracy, pose, refs

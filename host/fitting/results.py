@@ -8,11 +8,12 @@ from dataclasses import dataclass
 from dockctl.host.planning.pose import POSE_FIELDS, Pose
 
 
-def pose_json(pose: Pose | None) -> dict[str, float] | None:
-    """A pose as a dict keyed by the pose field names (None stays None)."""
+def pose_json(pose: Pose | tuple[float, ...] | None) -> dict[str, float] | None:
+    """A pose (or six pose numbers) as a dict keyed by the pose field names; None stays None."""
     if pose is None:
         return None
-    return {name: getattr(pose, name) for name in POSE_FIELDS}
+    values = pose.as_array().tolist() if isinstance(pose, Pose) else list(pose)
+    return dict(zip(POSE_FIELDS, values))
 
 
 def _sigma_json(sigma: tuple[float, ...]) -> dict[str, float | None]:
@@ -48,14 +49,16 @@ class GroupFit:
 
     Attributes:
         group: ``reference``, ``mating`` or ``moving``.
-        pose: the group's frame in the world frame (for ``reference``: the instrument frame).
+        pose: the group's frame in the world frame (for ``reference``: the instrument frame),
+            six numbers [x, y, z mm, alpha, beta, gamma deg]: an instrument frame may be
+            pitched ±90°, which a segment Pose refuses as singular.
         residuals: one per usable point.
         rms_mm, max_mm: RMS and largest residual, mm.
         unused: names of the points that were not measured.
     """
 
     group: str
-    pose: Pose
+    pose: tuple[float, ...]
     residuals: tuple[PointResidual, ...]
     rms_mm: float
     max_mm: float
@@ -88,7 +91,7 @@ class FitResult:
     """
 
     source: str
-    instrument_pose: Pose
+    instrument_pose: tuple[float, ...]
     reference: GroupFit | None
     mating: GroupFit
     moving: GroupFit

@@ -110,8 +110,7 @@ def test_frame_round_trips(tmp_path: Path) -> None:
     via_refs = fit_file(measure_file(tmp_path, EXACT, name="refs.yaml"))
     via_pose = fit_file(measure_file(tmp_path, replace(EXACT, write_reference_points=False),
                                      name="pose.yaml"))
-    np.testing.assert_allclose(via_refs.instrument_pose.as_array(), EXACT.instrument_pose,
-                               atol=1e-6)
+    np.testing.assert_allclose(via_refs.instrument_pose, EXACT.instrument_pose, atol=1e-6)
     assert via_pose.reference is None and via_refs.reference is not None
     for a, b in ((via_refs.current_pose, via_pose.current_pose),
                  (via_refs.goal_pose, via_pose.goal_pose)):
@@ -155,3 +154,15 @@ def test_to_json_is_the_whole_result() -> None:
     assert doc["monte_carlo"] == {"trials": 20, "seed": 0}
     no_mc = fit_file(DEMO_MEASUREMENT, trials=0).to_json()
     assert set(no_mc["goal_sigma"].values()) == {None}
+
+
+@pytest.mark.parametrize("pitch_deg", [90.0, -90.0, 89.5])
+def test_an_instrument_pitched_ninety_degrees(tmp_path: Path, pitch_deg: float) -> None:
+    """A camera looking along x has its frame pitched ±90°: fine for an instrument, given or
+    fitted (only a segment pose is singular there)."""
+    config = replace(EXACT, instrument_pose=(-800.0, -3600.0, 450.0, 75.0, pitch_deg, -0.5))
+    for write_refs in (False, True):
+        path = measure_file(tmp_path, replace(config, write_reference_points=write_refs))
+        fit = fit_file(path)
+        np.testing.assert_allclose(fit.current_pose.as_array(), START, atol=1e-4)
+        json.dumps(fit.to_json(), allow_nan=False)
