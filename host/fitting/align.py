@@ -31,6 +31,7 @@ from dockctl.host.planning.pose import POSE_FIELDS, Pose
 logger = logging.getLogger(__name__)
 
 OUT_PLACEHOLDER = "{out}"
+POSE_PLACEHOLDER = "{pose}"
 
 
 @dataclass(frozen=True)
@@ -215,23 +216,26 @@ def align(measure: Callable[[], str | Path | Measurement], jog: Callable[[Pose],
     return AlignResult(tuple(records), converged=False)
 
 
-def run_measure_command(command: str, out: str | Path, timeout_s: float = 120.0) -> Path:
+def run_measure_command(command: str, out: str | Path, timeout_s: float = 120.0,
+                        pose: Pose | None = None) -> Path:
     """Run an external measurement command that writes one measurement file.
 
     ``command`` is split like a shell would (``shlex.split``, no shell runs) and every
-    ``{out}`` in it is replaced by ``out``.
+    ``{out}`` in it is replaced by ``out``; every ``{pose}`` by ``pose`` as ``x,y,z,a,b,g``
+    (for the virtual tracker, which needs to be told where the segment is).
 
     Args:
         command: e.g. ``"tracker-export --target {out}"``.
         out: the file the command must write; must not exist yet.
         timeout_s: the command is killed after this long.
+        pose: the value of ``{pose}`` (mm, deg); required if the command contains it.
 
     Returns:
         ``out``, once the command exited 0 and left a non-empty file there.
 
     Raises:
-        InputError: no ``{out}`` in the command, unparseable quoting, ``out`` already exists,
-            or the program is not found.
+        InputError: no ``{out}`` in the command, ``{pose}`` without a pose, unparseable
+            quoting, ``out`` already exists, or the program is not found.
         AlignmentFault: the command failed, timed out or wrote nothing.
     """
     out = Path(out)
@@ -244,7 +248,11 @@ def run_measure_command(command: str, out: str | Path, timeout_s: float = 120.0)
                          f"(where it writes the measurement), got {command!r}")
     if out.exists():
         raise InputError(f"--measure: {out} already exists; refusing to mistake it for new data")
-    argv = [a.replace(OUT_PLACEHOLDER, str(out)) for a in argv]
+    if pose is None and any(POSE_PLACEHOLDER in a for a in argv):
+        raise InputError(f"--measure: {POSE_PLACEHOLDER} in {command!r} but no pose to give it")
+    pose_text = "" if pose is None else ",".join(f"{v:.6f}" for v in pose.as_array())
+    argv = [a.replace(OUT_PLACEHOLDER, str(out)).replace(POSE_PLACEHOLDER, pose_text)
+            for a in argv]
     try:
         proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout_s,
                               check=False, stdin=subprocess.DEVNULL)

@@ -118,12 +118,14 @@ def test_dock_poses_standoff_then_insertion_along_the_axis(tmp_path: Path) -> No
 
 
 def test_measure_command_writes_a_file(tmp_path: Path) -> None:
-    pose = ",".join(str(v) for v in START)
     command = shlex.join([sys.executable, "-m", "dockctl.virtual_axes.tracker", "--true-pose",
-                          pose, "--out", "{out}", "--seed", "3"])
-    out = run_measure_command(command, tmp_path / "m.yaml", timeout_s=60)
+                          "{pose}", "--out", "{out}", "--seed", "3"])
+    pose = Pose.from_sequence(np.array(START) + [1.0, 0, 0, 0, 0, 0])
+    out = run_measure_command(command, tmp_path / "m.yaml", timeout_s=60, pose=pose)
     fit = fit_file(out)
-    assert np.linalg.norm(fit.current_pose.as_array()[:3] - START[:3]) < 0.2
+    assert np.linalg.norm(fit.current_pose.as_array()[:3] - pose.as_array()[:3]) < 0.2
+    with pytest.raises(InputError, match="no pose to give it"):
+        run_measure_command(command, tmp_path / "n.yaml")
 
 
 @pytest.mark.parametrize("command, error, words", [
