@@ -7,7 +7,6 @@ file, the line and the key. Point lists may live in a CSV file beside the YAML.
 
 from __future__ import annotations
 
-import csv
 import enum
 import math
 from dataclasses import dataclass
@@ -17,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from dockctl.host.errors import ConfigError, InputError
+from dockctl.host.fitting.textfiles import MAX_COORD_MM, precheck_yaml, read_point_csv
 from dockctl.host.planning._yaml import Section, load_yaml_mapping
 from dockctl.host.planning.pose import Pose
 
@@ -24,12 +24,6 @@ FORMAT = "dockctl.measurement/1"
 """The value of the ``format`` key of every measurement file this version reads."""
 
 MAX_POINTS = 1000
-MAX_FILE_BYTES = 4_000_000  # 1000 points are about 120 kB
-MAX_FLOW_DEPTH = 32  # the format needs 3 ([{...}] of a point list)
-MAX_INDENT = 200
-MAX_COORD_MM = 1e6  # 1 km: anything larger is a unit mistake, not a measurement
-CSV_HEADER = ("name", "nominal_x_mm", "nominal_y_mm", "nominal_z_mm",
-              "measured_x_mm", "measured_y_mm", "measured_z_mm")
 
 
 class Insertion(enum.Enum):
@@ -169,38 +163,12 @@ def _point(item: Any, path: Path, where: str) -> Point:
 def _csv_points(sec: Section, key: str, base: Path) -> list[Point]:
     csv_path = base / sec.str(key)
     try:
-        text = csv_path.read_text(encoding="utf-8")
+        rows = read_point_csv(csv_path)
     except OSError as err:
         raise sec.error(key, f"cannot read {csv_path}: {err.strerror}") from err
     except UnicodeDecodeError as err:
         raise sec.error(key, f"{csv_path}: not UTF-8 text (byte {err.start})") from err
-    rows = list(csv.reader(text.splitlines()))
-    if not rows or tuple(c.strip() for c in rows[0]) != CSV_HEADER:
-        raise ConfigError(f"{csv_path}:1: header must be {','.join(CSV_HEADER)}")
-    points = []
-    for line, row in enumerate(rows[1:], start=2):
-        if len(row) != len(CSV_HEADER):
-            raise ConfigError(f"{csv_path}:{line}: expected {len(CSV_HEADER)} fields, "
-                              f"got {len(row)}")
-        cells = [c.strip() for c in row]
-        try:
-            nominal = tuple(_csv_float(c) for c in cells[1:4])
-            measured = (None if all(c == "" for c in cells[4:7])
-                        else tuple(_csv_float(c) for c in cells[4:7]))
-        except ValueError as err:
-            raise ConfigError(_one_line(f"{csv_path}:{line}: {cells[0]}: {err}")) from None
-        points.append(Point(cells[0], nominal, measured))
-    return points
-
-
-def _csv_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ValueError(f"not a number: {_short(text)}") from None
-    if not math.isfinite(value) or abs(value) > MAX_COORD_MM:
-        raise ValueError(f"must be a finite number within ±{MAX_COORD_MM:g}, got {text}")
-    return value
+    return [Point(*row) for row in rows]
 
 
 def _points(sec: Section, key: str, base: Path) -> tuple[Point, ...]:
@@ -242,36 +210,6 @@ def _instrument(sec: Section, base: Path
     return name, accuracy, pose, refs
 
 
-def _precheck(path: Path) -> None:
-    """Refuse what would make the YAML parser slow or crash before it sees it.
-
-    PyYAML's scanner costs O(depth²) on nested flow collections (1000 levels: 3 s here) and
-    recurses once per level: a file that is binary, huge or nested deeper than any
-    measurement file needs is refused first.
-    """
-    try:
-        data = path.read_bytes()
-    except OSError:
-        return  # the YAML loader reports it
-    if len(data) > MAX_FILE_BYTES:
-        raise ConfigError(f"{path}: {len(data)} bytes, a measurement file has at most "
-                          f"{MAX_FILE_BYTES}")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise ConfigError(f"{path}: not a YAML text file (invalid UTF-8 at byte {err.start})") \
-            from err
-    depth = 0
-    for line_no, line in enumerate(text.splitlines(), start=1):
-        if len(line) - len(line.lstrip(" ")) > MAX_INDENT:
-            raise ConfigError(f"{path}:{line_no}: indented more than {MAX_INDENT} columns")
-        for ch in line:  # brackets inside quoted strings count too: harmless for this format
-            depth = depth + 1 if ch in "[{" else max(depth - 1, 0) if ch in "]}" else depth
-            if depth > MAX_FLOW_DEPTH:
-                raise ConfigError(f"{path}:{line_no}: nested more than {MAX_FLOW_DEPTH} "
-                                  "levels deep")
-
-
 def load_measurement(path: str | Path) -> Measurement:
     """Load and check a measurement file.
 
@@ -286,7 +224,7 @@ def load_measurement(path: str | Path) -> Measurement:
             missing key, a value of the wrong shape, not finite or out of range.
     """
     path = Path(path)
-    _precheck(path)
+    precheck_yaml(path)
     try:
         top = Section(load_yaml_mapping(path), path, "")
     except RecursionError as err:

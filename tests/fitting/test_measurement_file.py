@@ -102,8 +102,9 @@ CASES = {
     "unclosed bracket": (_raw("format: [1, 2\ninstrument: {"), "malformed YAML"),
     "missing file": (lambda t: t / "nope.yaml", "no such file"),
     "csv bad header": (_csv("name,x,y,z\n"), "moving.csv:1: header must be"),
-    "csv NaN": (_csv(HEADER + "S1,nan,0,0,1,2,3\n"), "moving.csv:2: S1: must be a finite"),
+    "csv NaN": (_csv(HEADER + "S1,nan,0,0,1,2,3\n"), "moving.csv:2: 'S1': must be a finite"),
     "csv short row": (_csv(HEADER + "S1,0,0,0,1,2\n"), "moving.csv:2: expected 7 fields"),
+    "csv empty name": (_csv(HEADER + ",0,0,0,1,2,3\n"), "moving.csv:2: expected a name"),
     "csv missing": (lambda t: _without_csv(t), "cannot read"),
     "csv binary": (lambda t: _binary_csv(t), "moving.csv: not UTF-8 text"),
 }
