@@ -62,7 +62,7 @@ def _accuracy(name: str, config: TrackerConfig, trials: int, tmp: Path) -> dict:
     mc = fit_measurement(load_measurement(path), MECH, FitOptions(trials=trials, seed=0))
     mc_s = time.perf_counter() - t0
     out = {"cell": name, "fits": trials, "s_per_fit": per_fit_s, "s_per_fit_with_mc": mc_s}
-    print(f"\n== {name}: {trials} noisy files; fit {1e3 * per_fit_s:.1f} ms, "
+    print(f"\n== {name}: {trials} noisy files; write + load + fit {1e3 * per_fit_s:.1f} ms, "
           f"with {trials}-trial Monte Carlo {mc_s:.2f} s")
     for label, err, sigma in (("current", cur, mc.current_sigma), ("goal", goal, mc.goal_sigma)):
         rms = np.sqrt(np.mean(err**2, axis=0))
