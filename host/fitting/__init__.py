@@ -4,7 +4,8 @@
     m = load_measurement("configs/measurements/demo.yaml")   # ConfigError (exit 2) on bad input
     fit = fit_measurement(m, load_mechanism())               # FitError / ReachError (exit 2)
     fit.current_pose, fit.goal_pose, fit.goal_sigma, fit.to_json()
-    standoff, contact = dock_poses(fit)                      # what `dock --goal-from` moves to
+    fit, poses = dock_from_measurement(path, mechanism)      # `dock --goal-from`: the fit and
+    poses.standoff_pose, poses.insertion_pose, poses.axis    # the two poses, reach-checked
     result = align(measure, jog, mechanism, AlignSettings())  # AlignmentFault (exit 3)
 
 Format, conventions and choices: docs/fitting.md.
@@ -17,6 +18,7 @@ from dockctl.host.fitting.align import (
     AlignTarget,
     DockPoses,
     align,
+    dock_from_measurement,
     dock_poses,
     run_measure_command,
 )
@@ -53,6 +55,7 @@ __all__ = [
     "Transform",
     "align",
     "check_geometry",
+    "dock_from_measurement",
     "dock_poses",
     "fit_measurement",
     "fit_rigid",

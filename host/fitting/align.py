@@ -62,6 +62,18 @@ def dock_poses(fit: FitResult, mechanism: Mechanism) -> DockPoses:
     return DockPoses(fit.goal_pose, fit.contact_pose, fit.insertion_axis, fit.standoff_mm)
 
 
+def dock_from_measurement(path: str | Path, mechanism: Mechanism,
+                          options: FitOptions = FitOptions(),
+                          encoder_pose: Pose | None = None) -> tuple[FitResult, DockPoses]:
+    """``dock --goal-from FILE`` before any motion: load, fit, and the two poses of the dock.
+
+    Raises:
+        ConfigError: a bad measurement file; FitError, ReachError: a refused fit (exit 2).
+    """
+    fit = fit_measurement(load_measurement(path), mechanism, options, encoder_pose)
+    return fit, dock_poses(fit, mechanism)
+
+
 class AlignTarget(enum.Enum):
     """Which fitted pose the alignment drives the segment to."""
 

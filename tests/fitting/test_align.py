@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from dockctl.host.errors import InputError
-from dockctl.host.fitting import (AlignmentFault, AlignSettings, AlignTarget, FitError, align,
-                                  dock_poses, load_measurement, run_measure_command)
+from dockctl.host.fitting import (AlignmentFault, AlignSettings, AlignTarget, FitError,
+                                  FitOptions, align, dock_from_measurement, dock_poses,
+                                  load_measurement, run_measure_command)
 from dockctl.host.fitting.rigid import Transform, pose_difference
 from dockctl.host.planning import Pose
 from dockctl.virtual_axes.tracker import TrackerConfig, write_measurement
@@ -107,7 +108,10 @@ def test_bad_settings_refused() -> None:
 
 
 def test_dock_poses_standoff_then_insertion_along_the_axis(tmp_path: Path) -> None:
-    poses = dock_poses(fit_file(measure_file(tmp_path)), MECHANISM)
+    path = measure_file(tmp_path)
+    poses = dock_poses(fit_file(path), MECHANISM)
+    fit, same = dock_from_measurement(path, MECHANISM, FitOptions(trials=5))
+    assert same == poses and fit.trials == 5
     np.testing.assert_allclose(poses.standoff_pose.as_array(), GOAL, atol=1e-3)
     np.testing.assert_allclose(poses.insertion_pose.as_array(), _true_contact(), atol=1e-3)
     step = poses.insertion_pose.as_array() - poses.standoff_pose.as_array()
