@@ -18,6 +18,12 @@ CSV_HEADER = ("name", "nominal_x_mm", "nominal_y_mm", "nominal_z_mm",
 PointRow = tuple[str, tuple[float, float, float], tuple[float, float, float] | None]
 
 
+def _read_bounded(path: Path) -> bytes:
+    """At most MAX_FILE_BYTES + 1 bytes (``/dev/zero`` must not fill the memory)."""
+    with path.open("rb") as f:
+        return f.read(MAX_FILE_BYTES + 1)
+
+
 def precheck_yaml(path: Path) -> None:
     """Refuse what would make the YAML parser slow or crash before it sees it.
 
@@ -26,12 +32,12 @@ def precheck_yaml(path: Path) -> None:
     measurement file needs is refused first.
     """
     try:
-        data = path.read_bytes()
+        data = _read_bounded(path)
     except OSError:
         return  # the YAML loader reports it
     if len(data) > MAX_FILE_BYTES:
-        raise ConfigError(f"{path}: {len(data)} bytes, a measurement file has at most "
-                          f"{MAX_FILE_BYTES}")
+        raise ConfigError(f"{path}: more than {MAX_FILE_BYTES} bytes, a measurement file "
+                          "is far smaller")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as err:
@@ -56,9 +62,9 @@ def read_point_csv(csv_path: Path) -> list[PointRow]:
         ConfigError: too large, a wrong header, a short row, an empty or long name, a cell
             that is not a finite number within ±1 km (naming the file and line).
     """
-    data = csv_path.read_bytes()
+    data = _read_bounded(csv_path)
     if len(data) > MAX_FILE_BYTES:
-        raise ConfigError(f"{csv_path}: {len(data)} bytes, at most {MAX_FILE_BYTES}")
+        raise ConfigError(f"{csv_path}: more than {MAX_FILE_BYTES} bytes")
     rows = list(csv.reader(data.decode("utf-8").splitlines()))
     if not rows or tuple(c.strip() for c in rows[0]) != CSV_HEADER:
         raise ConfigError(f"{csv_path}:1: header must be {','.join(CSV_HEADER)}")

@@ -85,12 +85,13 @@ CASES = {
     "5000-deep nesting": (_raw("a: " + "[" * 5000 + "]" * 5000), "bad.yaml:1: nested more "
                           "than 32 levels deep"),
     "5000-deep mapping": (_raw("a:\n" + "".join(" " * i + "b:\n" for i in range(1, 5000))),
-                          "12512500 bytes, a measurement file has at most 4000000"),
+                          "more than 4000000 bytes"),
     "300-deep mapping": (_raw("a:\n" + "".join(" " * i + "b:\n" for i in range(1, 300))),
                          "bad.yaml:202: indented more than 200 columns"),
     "deep mapping, narrow": (_raw("a:\n" + "".join(" " * (i % 150) + "- b:\n"
                                                    for i in range(1, 3000))), "bad.yaml"),
-    "huge file": (_raw("# " + "x" * 4_000_000), "at most 4000000"),
+    "huge file": (_raw("# " + "x" * 4_000_000), "more than 4000000 bytes"),
+    "endless file": (lambda t: Path("/dev/zero"), "/dev/zero: more than 4000000 bytes"),
     "400-digit integer": (_edit("standoff_mm: 20.0", "standoff_mm: " + "9" * 400),
                           "standoff_mm: 999"),
     "400-digit coordinate": (_edit("nominal_mm: [-1300.0,", "nominal_mm: [" + "7" * 400 + ","),
