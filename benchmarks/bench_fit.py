@@ -110,8 +110,8 @@ def _align(runs: int, tmp: Path, settings: AlignSettings = AlignSettings()) -> d
         final_deg.append(float(np.abs(err[3:]).max()))
         converged += result.converged
     print(f"\n== align: {runs} runs from 0.5 mm / 0.05 deg, tolerance "
-          f"{settings.tolerance_mm} mm / {settings.tolerance_deg} deg, average_target "
-          f"{settings.average_target}")
+          f"{settings.tolerance_mm} mm / {settings.tolerance_deg} deg, stop_fraction "
+          f"{settings.stop_fraction}, fuse {settings.fuse}")
     print(f"converged {converged}/{runs}; measurements per run: "
           + ", ".join(f"{k}: {iterations.count(k)}" for k in sorted(set(iterations))))
     within = sum(v <= settings.tolerance_mm for v in final_mm)
@@ -136,8 +136,8 @@ def main() -> int:
                   "demo": _accuracy("demo cell, 15 µm + 6 µm/m, 5 reference points",
                                     TrackerConfig(), args.trials, tmp),
                   "align": _align(args.align_runs, tmp),
-                  "align_latest_target": _align(args.align_runs, tmp,
-                                                AlignSettings(average_target=False))}
+                  "align_latest_only": _align(args.align_runs, tmp, AlignSettings(
+                      fuse=False, stop_fraction=1.0))}
     print("load after: %.2f %.2f %.2f" % os.getloadavg())
     if args.json_out:
         args.json_out.write_text(json.dumps(report, indent=1))

@@ -20,8 +20,8 @@ from dockctl.host.fitting.align import (
     align,
     dock_from_measurement,
     dock_poses,
-    run_measure_command,
 )
+from dockctl.host.fitting.command import run_measure_command
 from dockctl.host.fitting.errors import AlignmentFault, FitError
 from dockctl.host.fitting.fit import FitOptions, fit_measurement
 from dockctl.host.fitting.measurement import (

@@ -1,7 +1,8 @@
-"""The measured fine alignment, the measurement command, and the poses of a dock from a fit.
+"""The measured fine alignment, and the poses of a dock from a fit.
 
 Pure functions for the executor: nothing here opens a bus. ``align`` takes a ``measure()``
-callable (a new measurement file, e.g. from :func:`run_measure_command`) and a ``jog(delta)``
+callable (a new measurement file, e.g. from ``command.run_measure_command``) and a
+``jog(delta)``
 callable (a pose jog of the mechanism) and loops: fit, remaining error, jog, until within
 tolerance or out of iterations; a correction above the bound is a fault.
 """
@@ -10,8 +11,6 @@ from __future__ import annotations
 
 import enum
 import logging
-import shlex
-import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -29,9 +28,6 @@ from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.planning.pose import POSE_FIELDS, Pose
 
 logger = logging.getLogger(__name__)
-
-OUT_PLACEHOLDER = "{out}"
-POSE_PLACEHOLDER = "{pose}"
 
 
 @dataclass(frozen=True)
@@ -86,23 +82,33 @@ class AlignSettings:
     """Tolerances and bounds of the fine alignment (mm, deg).
 
     Attributes:
-        tolerance_mm, tolerance_deg: within both, the alignment is done.
+        tolerance_mm, tolerance_deg: converged means the estimated remaining error after
+            the last measurement is within both.
+        stop_fraction: the loop stops jogging before ``max_iterations`` only when the
+            estimate is within this fraction of the tolerances: with 8 targets at 15 µm the
+            estimate is itself uncertain by about the tolerance (0.019 mm 3-D RMS), and
+            another jog still helps (docs/fitting.md: 46 of 50 runs truly within 0.02 mm,
+            against 34 when stopping at the tolerance itself).
         max_iterations: measurements at most (each may be followed by one jog).
         max_correction_mm, max_correction_deg: a larger correction is a fault, not jogged.
         target: which fitted pose to align to.
-        average_target: the mating segment does not move while aligning, so every
-            measurement re-measures the same target: aim at the mean of the targets fitted
-            so far (its noise falls as 1/sqrt(n)) rather than at the latest alone.
+        fuse: estimate the remaining error from every measurement so far, each carried
+            forward by the jogs made since (a jog is taken to move by what was asked: the
+            drives close their loop on 1 µm counts); its noise falls as 1/sqrt(n). If the
+            estimate says done while the latest measurement alone is beyond the tolerance
+            (jogs that fell short), the older measurements are dropped. False: the latest
+            measurement alone.
         fit: options of every fit.
     """
 
     tolerance_mm: float = 0.02
-    tolerance_deg: float = 0.005
+    tolerance_deg: float = 0.01
+    stop_fraction: float = 0.5
     max_iterations: int = 3
     max_correction_mm: float = 2.0
     max_correction_deg: float = 0.2
     target: AlignTarget = AlignTarget.STANDOFF
-    average_target: bool = True
+    fuse: bool = True
     fit: FitOptions = FitOptions(trials=0)
 
     def __post_init__(self) -> None:
@@ -110,8 +116,16 @@ class AlignSettings:
                      "max_correction_deg"):
             if not getattr(self, name) > 0.0:
                 raise InputError(f"align {name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 < self.stop_fraction <= 1.0:
+            raise InputError(f"align stop_fraction must be in (0, 1], got {self.stop_fraction}")
         if self.max_iterations < 1:
             raise InputError(f"align max_iterations must be >= 1, got {self.max_iterations}")
+
+    def within(self, error_mm: float, error_deg: float, fraction: float | None = None) -> bool:
+        """Whether an estimated remaining error is within ``fraction`` of the tolerances
+        (default ``stop_fraction``: early enough to stop jogging)."""
+        f = self.stop_fraction if fraction is None else fraction
+        return error_mm <= f * self.tolerance_mm and error_deg <= f * self.tolerance_deg
 
 
 @dataclass(frozen=True)
@@ -121,8 +135,10 @@ class AlignIteration:
     Attributes:
         index: 1-based.
         source: the measurement file.
-        current_pose, target_pose: fitted now / where it should be.
-        correction: target - current per pose component (mm, deg): the jog asked for.
+        current_pose, target_pose: fitted from this measurement.
+        measured_error_mm: |Δxyz| of target - current of this measurement alone.
+        correction: the estimated remaining error, target - current per pose component
+            (mm, deg), from every measurement so far (``fuse``): the jog asked for.
         error_mm, error_deg: |Δxyz| and max |Δangle| of the correction.
         jogged: whether the correction was applied.
         max_residual_mm: the fit's largest point residual.
@@ -132,6 +148,7 @@ class AlignIteration:
     source: str
     current_pose: Pose
     target_pose: Pose
+    measured_error_mm: float
     correction: tuple[float, ...]
     error_mm: float
     error_deg: float
@@ -143,6 +160,7 @@ class AlignIteration:
         return {"index": self.index, "source": self.source,
                 "current_pose": pose_json(self.current_pose),
                 "target_pose": pose_json(self.target_pose),
+                "measured_error_mm": self.measured_error_mm,
                 "correction": dict(zip(POSE_FIELDS, self.correction)),
                 "error_mm": self.error_mm, "error_deg": self.error_deg, "jogged": self.jogged,
                 "max_residual_mm": self.max_residual_mm}
@@ -160,20 +178,35 @@ class AlignResult:
         return {"converged": self.converged, "iterations": [i.to_json() for i in self.iterations]}
 
 
-def _target(fit: FitResult, settings: AlignSettings) -> np.ndarray:
-    pose = fit.goal_pose if settings.target is AlignTarget.STANDOFF else fit.contact_pose
-    return pose.as_array()
+def _measured_error(fit: FitResult, settings: AlignSettings) -> np.ndarray:
+    """target - current of one fit, (6,) mm and deg."""
+    target = fit.goal_pose if settings.target is AlignTarget.STANDOFF else fit.contact_pose
+    return pose_difference(target.as_array(), fit.current_pose.as_array())
 
 
-def _iteration(index: int, fit: FitResult, target_pose: np.ndarray) -> AlignIteration:
-    target = Pose.from_sequence(target_pose.tolist())
-    d = pose_difference(target_pose, fit.current_pose.as_array())
+def _iteration(index: int, fit: FitResult, settings: AlignSettings, measured: np.ndarray,
+               estimate: np.ndarray) -> AlignIteration:
+    target = fit.goal_pose if settings.target is AlignTarget.STANDOFF else fit.contact_pose
     return AlignIteration(
         index=index, source=fit.source, current_pose=fit.current_pose, target_pose=target,
-        correction=tuple(float(v) for v in d), error_mm=float(np.linalg.norm(d[:3])),
-        error_deg=float(np.max(np.abs(d[3:]))), jogged=False,
+        measured_error_mm=float(np.linalg.norm(measured[:3])),
+        correction=tuple(float(v) for v in estimate),
+        error_mm=float(np.linalg.norm(estimate[:3])),
+        error_deg=float(np.max(np.abs(estimate[3:]))), jogged=False,
         max_residual_mm=max(r.residual_mm for r in fit.residuals()),
     )
+
+
+def _inconsistent(settings: AlignSettings, measured: np.ndarray, estimate: np.ndarray) -> bool:
+    """The fused estimate says done but this measurement alone is beyond the tolerance.
+
+    The fusion assumes that every jog moved by what was asked; a mechanism that falls short
+    would otherwise be declared aligned on the strength of old measurements.
+    """
+    return (settings.within(float(np.linalg.norm(estimate[:3])),
+                            float(np.max(np.abs(estimate[3:]))))
+            and (float(np.linalg.norm(measured[:3])) > settings.tolerance_mm
+                 or float(np.max(np.abs(measured[3:]))) > settings.tolerance_deg))
 
 
 def align(measure: Callable[[], str | Path | Measurement], jog: Callable[[Pose], None],
@@ -190,7 +223,8 @@ def align(measure: Callable[[], str | Path | Measurement], jog: Callable[[Pose],
         encoder_pose: if given, every fit is cross-checked against the encoders' pose.
 
     Returns:
-        Every iteration; ``converged`` if the last one was within tolerance.
+        Every iteration; ``converged`` if the last estimate was within tolerance (an early
+        stop needs it within ``stop_fraction`` of it).
 
     Raises:
         AlignmentFault: a correction above ``max_correction_*`` (nothing jogged), carrying the
@@ -198,20 +232,21 @@ def align(measure: Callable[[], str | Path | Measurement], jog: Callable[[Pose],
         FitError, ReachError, ConfigError: a measurement that cannot be fitted.
     """
     records: list[AlignIteration] = []
-    targets: list[np.ndarray] = []
+    errors: list[np.ndarray] = []  # each measurement's error, carried forward by later jogs
     for index in range(1, settings.max_iterations + 1):
         got = measure()
         m = got if isinstance(got, Measurement) else load_measurement(got)
         enc = encoder_pose() if encoder_pose is not None else None
         fit = fit_measurement(m, mechanism, settings.fit, enc)
-        targets.append(_target(fit, settings))
-        if settings.average_target:  # small spreads: the componentwise mean, angles unwrapped
-            target = targets[0] + pose_difference(np.array(targets), targets[0]).mean(axis=0)
-        else:
-            target = targets[-1]
-        it = _iteration(index, fit, target)
-        logger.info("align %d: error %.4f mm / %.5f deg", index, it.error_mm, it.error_deg)
-        if it.error_mm <= settings.tolerance_mm and it.error_deg <= settings.tolerance_deg:
+        measured = _measured_error(fit, settings)
+        errors.append(measured)
+        estimate = np.mean(errors, axis=0) if settings.fuse else measured
+        if _inconsistent(settings, measured, estimate):
+            errors, estimate = [measured], measured  # earlier jogs did not move as asked
+        it = _iteration(index, fit, settings, measured, estimate)
+        logger.info("align %d: error %.4f mm / %.5f deg (measured %.4f mm)", index,
+                    it.error_mm, it.error_deg, it.measured_error_mm)
+        if settings.within(it.error_mm, it.error_deg):
             records.append(it)
             return AlignResult(tuple(records), converged=True)
         if it.error_mm > settings.max_correction_mm or it.error_deg > settings.max_correction_deg:
@@ -224,58 +259,7 @@ def align(measure: Callable[[], str | Path | Measurement], jog: Callable[[Pose],
             records.append(it)
             break
         jog(Pose.from_sequence(it.correction))
+        errors = [e - estimate for e in errors]
         records.append(replace(it, jogged=True))
-    return AlignResult(tuple(records), converged=False)
-
-
-def run_measure_command(command: str, out: str | Path, timeout_s: float = 120.0,
-                        pose: Pose | None = None) -> Path:
-    """Run an external measurement command that writes one measurement file.
-
-    ``command`` is split like a shell would (``shlex.split``, no shell runs) and every
-    ``{out}`` in it is replaced by ``out``; every ``{pose}`` by ``pose`` as ``x,y,z,a,b,g``
-    (for the virtual tracker, which needs to be told where the segment is).
-
-    Args:
-        command: e.g. ``"tracker-export --target {out}"``.
-        out: the file the command must write; must not exist yet.
-        timeout_s: the command is killed after this long.
-        pose: the value of ``{pose}`` (mm, deg); required if the command contains it.
-
-    Returns:
-        ``out``, once the command exited 0 and left a non-empty file there.
-
-    Raises:
-        InputError: no ``{out}`` in the command, ``{pose}`` without a pose, unparseable
-            quoting, ``out`` already exists, or the program is not found.
-        AlignmentFault: the command failed, timed out or wrote nothing.
-    """
-    out = Path(out)
-    try:
-        argv = shlex.split(command)
-    except ValueError as err:
-        raise InputError(f"--measure: cannot split {command!r}: {err}") from None
-    if not argv or not any(OUT_PLACEHOLDER in a for a in argv):
-        raise InputError(f"--measure: the command must contain {OUT_PLACEHOLDER} "
-                         f"(where it writes the measurement), got {command!r}")
-    if out.exists():
-        raise InputError(f"--measure: {out} already exists; refusing to mistake it for new data")
-    if pose is None and any(POSE_PLACEHOLDER in a for a in argv):
-        raise InputError(f"--measure: {POSE_PLACEHOLDER} in {command!r} but no pose to give it")
-    pose_text = "" if pose is None else ",".join(f"{v:.6f}" for v in pose.as_array())
-    argv = [a.replace(OUT_PLACEHOLDER, str(out)).replace(POSE_PLACEHOLDER, pose_text)
-            for a in argv]
-    try:
-        proc = subprocess.run(argv, capture_output=True, text=True, timeout=timeout_s,
-                              check=False, stdin=subprocess.DEVNULL)
-    except FileNotFoundError:
-        raise InputError(f"--measure: program not found: {argv[0]!r}") from None
-    except subprocess.TimeoutExpired:
-        raise AlignmentFault(f"measurement command timed out after {timeout_s:g} s: "
-                             f"{shlex.join(argv)}") from None
-    if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
-        raise AlignmentFault(f"measurement command exited {proc.returncode}: {last}")
-    if not out.is_file() or out.stat().st_size == 0:
-        raise AlignmentFault(f"measurement command exited 0 but wrote nothing to {out}")
-    return out
+    last = records[-1]  # the last measurement: within the tolerance itself?
+    return AlignResult(tuple(records), settings.within(last.error_mm, last.error_deg, 1.0))

@@ -24,8 +24,10 @@ from fitting_helpers import EXACT, FIXED_15UM, GOAL, MECHANISM, START, fit_file,
 class FakeMechanism:
     """Applies every pose jog exactly; the tracker measures its true pose with noise."""
 
-    def __init__(self, tmp: Path, pose, config: TrackerConfig = FIXED_15UM) -> None:
+    def __init__(self, tmp: Path, pose, config: TrackerConfig = FIXED_15UM,
+                 jog_gain: float = 1.0) -> None:
         self.tmp, self.pose, self.config = tmp, np.array(pose, dtype=float), config
+        self.jog_gain = jog_gain
         self.jogs: list[Pose] = []
         self.n = 0
 
@@ -36,7 +38,7 @@ class FakeMechanism:
 
     def jog(self, delta: Pose) -> None:
         self.jogs.append(delta)
-        self.pose = self.pose + delta.as_array()
+        self.pose = self.pose + self.jog_gain * delta.as_array()
 
 
 def _true_contact() -> np.ndarray:
@@ -55,11 +57,33 @@ def test_align_converges_from_half_a_millimetre(tmp_path: Path) -> None:
     true_error = pose_difference(mech.pose, np.array(GOAL))
     assert np.linalg.norm(true_error[:3]) <= 0.02
     assert np.abs(true_error[3:]).max() <= AlignSettings().tolerance_deg
+    assert result.iterations[-1].error_mm <= 0.5 * AlignSettings().tolerance_mm
     assert len(mech.jogs) == len(result.iterations) - 1
     first = np.array(result.iterations[0].correction)
     np.testing.assert_allclose(mech.jogs[0].as_array(), first)
     assert [i["index"] for i in result.to_json()["iterations"]] == list(
         range(1, len(result.iterations) + 1))
+
+
+def test_a_jog_that_falls_short_still_converges(tmp_path: Path) -> None:
+    """The fused estimate assumes exact jogs; a mechanism that moves 80 % of each jog only
+    needs more iterations."""
+    mech = FakeMechanism(tmp_path, np.array(GOAL) + [0.4, 0.2, -0.2, 0.02, 0, 0], EXACT,
+                         jog_gain=0.8)
+    result = align(mech.measure, mech.jog, MECHANISM, AlignSettings(max_iterations=12))
+    assert result.converged and len(result.iterations) > 3
+    assert np.linalg.norm(pose_difference(mech.pose, np.array(GOAL))[:3]) <= 0.02
+    errors = [i.measured_error_mm for i in result.iterations]
+    assert errors[0] > errors[1] > errors[-1]
+
+
+def test_fused_estimate_is_the_mean_of_the_carried_forward_errors(tmp_path: Path) -> None:
+    mech = FakeMechanism(tmp_path, np.array(GOAL) + [0.5, 0, 0, 0, 0, 0])
+    result = align(mech.measure, mech.jog, MECHANISM, AlignSettings(max_iterations=2))
+    first, second = result.iterations
+    assert first.error_mm == pytest.approx(first.measured_error_mm)
+    measured_2 = pose_difference(second.target_pose.as_array(), second.current_pose.as_array())
+    np.testing.assert_allclose(second.correction, measured_2 / 2, atol=1e-12)  # (e1 - j1 + e2)/2
 
 
 def test_align_to_contact(tmp_path: Path) -> None:
@@ -105,6 +129,8 @@ def test_bad_settings_refused() -> None:
         AlignSettings(tolerance_mm=0.0)
     with pytest.raises(InputError, match="max_iterations must be >= 1"):
         AlignSettings(max_iterations=0)
+    with pytest.raises(InputError, match="stop_fraction must be in"):
+        AlignSettings(stop_fraction=0.0)
 
 
 def test_dock_poses_standoff_then_insertion_along_the_axis(tmp_path: Path) -> None:
