@@ -249,11 +249,13 @@ def align(measure: Callable[[], str | Path | Measurement], jog: Callable[[Pose],
         if settings.within(it.error_mm, it.error_deg):
             records.append(it)
             return AlignResult(tuple(records), converged=True)
-        if it.error_mm > settings.max_correction_mm or it.error_deg > settings.max_correction_deg:
-            records.append(it)
-            raise AlignmentFault(
-                f"align iteration {index}: correction {it.error_mm:.3f} mm / "
-                f"{it.error_deg:.4f} deg exceeds the bound {settings.max_correction_mm:g} mm / "
+        worst = max((estimate, measured), key=lambda e: float(np.linalg.norm(e[:3])))
+        worst_mm, worst_deg = float(np.linalg.norm(worst[:3])), float(np.max(np.abs(worst[3:])))
+        if worst_mm > settings.max_correction_mm or worst_deg > settings.max_correction_deg:
+            records.append(it)  # the bound holds for this measurement alone too: averaging
+            raise AlignmentFault(  # must not hide a segment that was knocked away
+                f"align iteration {index}: correction {worst_mm:.3f} mm / {worst_deg:.4f} deg "
+                f"exceeds the bound {settings.max_correction_mm:g} mm / "
                 f"{settings.max_correction_deg:g} deg: not jogged", tuple(records))
         if index == settings.max_iterations:  # a last jog nobody measures would be unverified
             records.append(it)

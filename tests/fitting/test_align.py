@@ -107,6 +107,21 @@ def test_oversized_correction_is_a_fault_and_nothing_moves(tmp_path: Path) -> No
         align(mech2.measure, mech2.jog, MECHANISM, AlignSettings())
 
 
+def test_a_sudden_large_error_is_a_fault_even_when_averaged(tmp_path: Path) -> None:
+    """Something knocked the segment 3 mm between two measurements: the mean of the two
+    errors is under the bound, the new measurement alone is not."""
+    mech = FakeMechanism(tmp_path, np.array(GOAL) + [0.3, 0, 0, 0, 0, 0])
+    shoves = iter([np.array([-2.9, 0, 0, 0, 0, 0])])
+
+    def jog(delta: Pose) -> None:
+        mech.jog(delta)
+        mech.pose = mech.pose + next(shoves)
+
+    with pytest.raises(AlignmentFault, match="exceeds the bound 2 mm") as err:
+        align(mech.measure, jog, MECHANISM, AlignSettings())
+    assert len(err.value.iterations) == 2 and err.value.iterations[1].error_mm < 2.0
+
+
 def test_out_of_iterations_is_not_converged_and_the_last_fit_is_not_jogged(tmp_path) -> None:
     mech = FakeMechanism(tmp_path, np.array(GOAL) + [0.5, 0, 0, 0, 0, 0])
     result = align(mech.measure, mech.jog, MECHANISM, AlignSettings(max_iterations=1))
