@@ -430,7 +430,8 @@ class Axes:
         return f"{e.code.name.lower().replace('_', ' ')} (EMCY 0x{e.code.value:04X})"
 
     def profile_move(self, targets: dict[int, float], velocities: dict[int, float],
-                     abort: threading.Event, timeout_s: float) -> None:
+                     abort: threading.Event, timeout_s: float,
+                     check: Callable[[], None] | None = None) -> None:
         """Profile-position (mode 1) move of some joints, started together.
 
         Args:
@@ -455,6 +456,8 @@ class Axes:
         deadline = time.monotonic() + timeout_s
         time.sleep(2 * self.cfg.stream_period_s)
         while True:
+            if check is not None:
+                check()  # monitors (heartbeat loss, trips) and /scene while moving
             if abort.is_set():
                 raise MotionAborted("move aborted")
             faulted = [d for d in drives if d.state is not State.OPERATION_ENABLED]

@@ -183,22 +183,25 @@ class FeedbackMonitor:
                     return None
                 ctx.clock.report(j, slot, fb.frame_s)
             entry = self._pending.get(slot)
-            if entry is None:
-                entry = self._pending[slot] = [np.full(8, np.nan), [0] * 8, fb.host_time_s,
-                                               fb.frame_s]
+            if entry is None:  # [positions, statuswords, host time, frame time, frames in]
+                entry = self._pending[slot] = [[math.nan] * 8, [0] * 8, fb.host_time_s,
+                                               fb.frame_s, 0]
                 if len(self._pending) > PENDING_PERIODS:  # the oldest never completed
                     del self._pending[next(iter(self._pending))]
                     self.periods_incomplete += 1
+            if math.isnan(entry[0][j]):
+                entry[4] += 1
             entry[0][j] = fb.position
             entry[1][j] = fb.statusword
             entry[2] = max(entry[2], fb.host_time_s)
             entry[3] = max(entry[3], fb.frame_s)
-            if np.isnan(entry[0]).any():
+            if entry[4] < 8:
                 return None
             del self._pending[slot]
             self._ref_slot = slot
             self.periods_complete += 1
-        return (slot, *entry, ctx)
+        positions, statuswords, host_s, frame_s, _ = entry
+        return (slot, np.asarray(positions), statuswords, host_s, frame_s, ctx)
 
     def _check(self, ctx: StreamContext, slot: int, positions: np.ndarray,
                statuswords: Sequence[int], frame_s: float) -> None:

@@ -10,8 +10,8 @@ from __future__ import annotations
 import logging
 import math
 import threading
+import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory as RuckigTrajectory
@@ -20,7 +20,7 @@ from ruckig import InputParameter, Result, Ruckig, Trajectory as RuckigTrajector
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import InputError, MotionAborted
 from dockctl.host.executor.session import Session, motion_guard
-from dockctl.host.executor.stream import Stream, StreamResult
+from dockctl.host.executor.stream import SCENE_PERIOD_S, Stream, StreamResult, record_pose
 from dockctl.host.planning import Pose, check_reachable, forward, inverse
 from dockctl.host.planning.mechanism import JOINT_NAMES
 from dockctl.host.recording import EventKind
@@ -53,9 +53,25 @@ def park_joints(session: Session) -> np.ndarray:
     return inverse(session.mech, pose)[0]
 
 
-def _check_monitors(session: Session) -> None:
+class _SceneEvery:
+    """/pose and /scene from the feedback at most every ``period_s`` (homing: no stream)."""
+
+    def __init__(self, session: Session, period_s: float = SCENE_PERIOD_S) -> None:
+        self.session, self.period_s, self.next_s = session, period_s, 0.0
+
+    def __call__(self) -> None:
+        now = time.monotonic()
+        if now >= self.next_s:
+            self.next_s = now + self.period_s
+            s = self.session
+            record_pose(s.recorder, s.mech, np.asarray(s.monitor.latest), None, now)
+
+
+def _check_monitors(session: Session, scene: _SceneEvery | None = None) -> None:
     """Watchdog checks, and raise if anything tripped E-STOP (homing and profile moves)."""
     session.watchdog.check()
+    if scene is not None:
+        scene()
     if session.safety.tripped is not None:
         raise MotionAborted(session.safety.tripped.reason)
 
@@ -81,6 +97,7 @@ def home(session: Session, joints: Sequence[int] | None = None,
     abort = threading.Event()
     done: list[str] = []
     rec = session.recorder
+    scene = _SceneEvery(session)
     with motion_guard(session, "homing"):
         session.machine.to(MachineState.MOVING, "homing")
         for group in cfg.homing_sequence:
@@ -91,14 +108,15 @@ def home(session: Session, joints: Sequence[int] | None = None,
             if progress is not None:
                 progress(f"homing {names}")
             rec.event(EventKind.HOMING, f"homing {names}")
-            session.axes.home_group(group, abort, check=lambda: _check_monitors(session))
+            session.axes.home_group(group, abort, check=lambda: _check_monitors(session, scene))
             done.extend(JOINT_NAMES[j] for j in group)
             rec.event(EventKind.HOMING, f"homed {names}")
         targets = {j: float(park[j]) for j in sorted(wanted)}
         velocity = {j: 0.5 * session.mech.joints[j].limit(1) for j in targets}
         if progress is not None:
             progress("moving to zero" if cfg.park_pose is None else "moving to the park pose")
-        session.axes.profile_move(targets, velocity, abort, ZERO_MOVE_TIMEOUT_S)
+        session.axes.profile_move(targets, velocity, abort, ZERO_MOVE_TIMEOUT_S,
+                                  check=lambda: _check_monitors(session, scene))
         lost = [d for j, d in enumerate(session.axes.drives) if j in wanted and not d.homed]
         if lost:
             raise MotionAborted("homing done but " + ", ".join(
