@@ -5,6 +5,8 @@ this package is its executable half:
 
 * :mod:`dockctl.protocol.objects` -- object indices (``CONTROLWORD = 0x6040``, ...);
 * :mod:`dockctl.protocol.od_table` / :mod:`dockctl.protocol.eds` -- the object dictionary and ``kyct_drive.eds``;
+* :mod:`dockctl.protocol.joints` -- the joint table J1..J8 (node id, kind, unit, scaling, stage,
+  pair, axis) and the pose field names;
 * :mod:`dockctl.protocol.cobid` -- COB-IDs of the predefined connection set, node ids, host node id;
 * :mod:`dockctl.protocol.cia402` -- states, modes, controlword/statusword bits, homing methods;
 * :mod:`dockctl.protocol.pdo` -- PDO mappings and their codecs (setpoint, feedback, ...);
@@ -31,6 +33,15 @@ from dockctl.protocol.codec import MESSAGE_TYPES, Message, decode, encode
 from dockctl.protocol.eds import EDS_PATH
 from dockctl.protocol.emcy import EmcyCode
 from dockctl.protocol.errors import DecodeError, EncodeError, ProtocolError, ScalingError
+from dockctl.protocol.joints import (
+    JOINT_NAMES,
+    JOINT_UNITS,
+    JOINTS,
+    POSE_FIELDS,
+    Joint,
+    JointKind,
+    joint,
+)
 from dockctl.protocol.frames import ESTOP, Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState, Sync
 from dockctl.protocol.pdo import (
     ControlPdo,
@@ -49,6 +60,12 @@ __all__ = [
     "EDS_PATH",
     "ESTOP",
     "HOST_NODE_ID",
+    "JOINTS",
+    "JOINT_NAMES",
+    "JOINT_UNITS",
+    "POSE_FIELDS",
+    "Joint",
+    "JointKind",
     "KYCT125_SCALING",
     "KYCT140_SCALING",
     "MESSAGE_TYPES",
@@ -87,6 +104,7 @@ __all__ = [
     "decode",
     "encode",
     "homing_status",
+    "joint",
     "parse_cob_id",
     "state_from_statusword",
     "statusword_for",

@@ -250,8 +250,12 @@ def homing_status(statusword: int) -> HomingStatus:
 class QuickStopOption(enum.Enum):
     """0x605A quick stop option codes used here (CiA 402 table 41)."""
 
-    RAMP_THEN_SWITCH_ON_DISABLED = 2  # quick stop ramp, then transition 12
-    RAMP_THEN_STAY = 6  # quick stop ramp, stay in QUICK STOP ACTIVE (default here)
+    RAMP_THEN_SWITCH_ON_DISABLED = 2  # quick stop ramp, then transition 12 (CiA 402 default)
+    RAMP_THEN_STAY = 6  # quick stop ramp, stay in QUICK STOP ACTIVE holding (the lifts)
+
+
+#: 0x605A at power-up: the CiA 402 default (the host writes 6 where an axis must hold).
+DEFAULT_QUICK_STOP_OPTION = QuickStopOption.RAMP_THEN_SWITCH_ON_DISABLED
 
 
 class FaultReactionOption(enum.Enum):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import enum
 
 from dockctl.protocol.errors import DecodeError, EncodeError
+from dockctl.protocol.joints import JOINTS
 
 NODE_ID_MIN = 1
 NODE_ID_MAX = 127
@@ -18,8 +19,9 @@ NODE_ID_MAX = 127
 #: Node id of the host's heartbeat (COB-ID 0x77F), watched by every drive via 0x1016:01.
 HOST_NODE_ID = 0x7F
 
-#: Node ids of J1..J8 in joint order (default; a configuration may change them).
-DEFAULT_JOINT_NODE_IDS: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7, 8)
+#: Node ids of J1..J8 in joint order (default; a configuration may change them), from the
+#: joint table (protocol.joints).
+DEFAULT_JOINT_NODE_IDS: tuple[int, ...] = tuple(j.node_id for j in JOINTS)
 
 NMT_COB_ID = 0x000
 SYNC_COB_ID = 0x080

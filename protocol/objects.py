@@ -151,5 +151,8 @@ KYCT_VENDOR_ID = 0x4B594354
 PRODUCT_CODE_LINEAR = 125  # KYCT125 ball-screw linear stage
 PRODUCT_CODE_ROTARY = 140  # KYCT140 worm-gear rotary table
 REVISION_NUMBER = 0x0001_0000
+#: 0x1018:03 per product (protocol.joints.IDENTITY); both firmwares are at revision 1.0.
+REVISION_LINEAR = REVISION_NUMBER
+REVISION_ROTARY = REVISION_NUMBER
 #: 0x1000: CiA 402 (0x0192) with type stepper motor drive (0x04 in bits 16-23).
 DEVICE_TYPE_CIA402_STEPPER = 0x0004_0192

@@ -29,17 +29,12 @@ from typing import Any
 
 import yaml
 
-from dockctl.protocol.scaling import AxisScaling, linear_scaling, rotary_scaling
+from dockctl.protocol.joints import JOINT_NAMES, JointKind, joint
 from dockctl.virtual_axes.errors import ConfigError
 
-JOINT_NAMES = ("J1", "J2", "J3", "J4", "J5", "J6", "J7", "J8")
-
-
-class AxisKind(enum.Enum):
-    """Whether a joint moves along a line (mm) or turns (degrees)."""
-
-    LINEAR = "linear"
-    ROTARY = "rotary"
+#: The joint kind (protocol.joints); the YAML spells it ``linear`` / ``rotary``.
+AxisKind = JointKind
+_KIND_BY_TEXT = {k.name.lower(): k for k in JointKind}
 
 
 class EncoderLocation(enum.Enum):
@@ -73,6 +68,9 @@ class AxisConfig:
             positive``, CiA 402 methods 19/20) or below it (``negative``, methods 21/22).
         initial_position_au: true physical position at power-up.
         power_up_counts: feedback counter value at power-up (arbitrary: steppers forget).
+        backdrive_speed_au_s: how fast the load drives the axis in the negative direction
+            while its motor is de-energised (a ball-screw lift carrying the segment; 0: the
+            axis stays where it is). Energised, the motor holds it exactly.
     """
 
     name: str
@@ -95,19 +93,12 @@ class AxisConfig:
     encoder_location: EncoderLocation = EncoderLocation.MOTOR
     home_switch_positive: bool = True
     encoder_lines: int = 2500
+    backdrive_speed_au_s: float = 0.0
 
     @property
     def unit(self) -> str:
         """``mm`` for a linear joint, ``deg`` for a rotary one."""
         return "mm" if self.kind is AxisKind.LINEAR else "deg"
-
-    def scaling(self) -> AxisScaling:
-        """The drive's count unit (protocol.scaling): 1 µm linear, 1/(4·lines·ratio) rev rotary."""
-        if self.kind is AxisKind.LINEAR:
-            return linear_scaling(self.lead_mm, round(self.lead_mm * 1000))
-        # the count unit is the motor encoder's increment even where the encoder sits on the
-        # table (then one feedback line is gear_ratio counts)
-        return rotary_scaling(round(self.gear_ratio), self.encoder_lines)
 
     @property
     def microsteps_per_motor_rev(self) -> int:
@@ -155,6 +146,7 @@ _LINEAR_DEFAULTS: dict[str, Any] = {
     "hard_stop_overtravel_mm": 3.0,
     "home_switch_mm": 0.0,
     "initial_position_mm": None,  # None: a seeded random point inside the stroke
+    "backdrive_speed_mm_s": 0.0,  # 0: no load; configs/virtual-drives.yaml loads J3/J7
 }
 _ROTARY_DEFAULTS: dict[str, Any] = {
     "kind": "rotary",
@@ -170,16 +162,8 @@ _ROTARY_DEFAULTS: dict[str, Any] = {
     "home_switch_deg": 0.0,
     "initial_position_deg": None,
 }
-_STROKES = {
-    "J1": 100.0,
-    "J2": 50.0,
-    "J3": 50.0,
-    "J4": 10.0,
-    "J5": 100.0,
-    "J6": 50.0,
-    "J7": 50.0,
-    "J8": 10.0,
-}  # Table 4, ± each
+#: Half strokes by joint axis (paper Table 4, ± each): where the simulated switches sit.
+_HALF_STROKE_BY_AXIS = {"x": 100.0, "y": 50.0, "z": 50.0, "roll": 10.0}  # Table 4, ± each
 _COMMON_KEYS = {
     "node_id",
     "kind",
@@ -198,6 +182,7 @@ _LINEAR_KEYS = _COMMON_KEYS | {
     "hard_stop_overtravel_mm",
     "home_switch_mm",
     "initial_position_mm",
+    "backdrive_speed_mm_s",
 }
 _ROTARY_KEYS = _COMMON_KEYS | {
     "gear_ratio",
@@ -212,6 +197,16 @@ _ROTARY_KEYS = _COMMON_KEYS | {
 _TOP_KEYS = {"tick_hz", "wake_period_s", "host_node_id", "seed", "defaults", "axes"}
 
 
+def _non_negative(name: str, key: str, value: Any) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{name}.{key}={value!r} is not a number") from err
+    if not 0.0 <= number <= 1000.0:
+        raise ConfigError(f"{name}.{key}={number} must be within 0..1000")
+    return number
+
+
 def _positive(name: str, key: str, value: Any) -> float:
     try:
         number = float(value)
@@ -222,21 +217,28 @@ def _positive(name: str, key: str, value: Any) -> float:
     return number
 
 
-def _axis(name: str, index: int, raw: dict[str, Any], rng: random.Random) -> AxisConfig:
-    kind_text = raw.get("kind", "rotary" if name in ("J4", "J8") else "linear")
-    try:
-        kind = AxisKind(kind_text)
-    except ValueError as err:
-        raise ConfigError(f"{name}.kind={kind_text!r}: expected linear or rotary") from err
+def _kind(name: str, raw: dict[str, Any]) -> JointKind:
+    """The kind a joint's YAML gives (``linear`` / ``rotary``), else the joint table's."""
+    kind_text = raw.get("kind", joint(name).kind.name.lower())
+    kind = _KIND_BY_TEXT.get(kind_text) if isinstance(kind_text, str) else None
+    if kind is None:
+        raise ConfigError(f"{name}.kind={kind_text!r}: expected linear or rotary")
+    return kind
+
+
+def _axis(name: str, raw: dict[str, Any], rng: random.Random) -> AxisConfig:
+    kind = _kind(name, raw)
     base = dict(_LINEAR_DEFAULTS if kind is AxisKind.LINEAR else _ROTARY_DEFAULTS)
     unit = "mm" if kind is AxisKind.LINEAR else "deg"
-    half = _STROKES.get(name, 50.0 if kind is AxisKind.LINEAR else 10.0)
+    half = _HALF_STROKE_BY_AXIS[joint(name).axis]
     base["stroke_" + unit] = [-half, half]
-    base["node_id"] = index + 1
+    base["node_id"] = joint(name).node_id
     allowed = _LINEAR_KEYS if kind is AxisKind.LINEAR else _ROTARY_KEYS
     unknown = sorted(set(raw) - allowed)
     if unknown:
-        raise ConfigError(f"{name}: unknown key(s) {', '.join(unknown)} for a {kind.value} joint")
+        raise ConfigError(
+            f"{name}: unknown key(s) {', '.join(unknown)} for a {kind.name.lower()} joint"
+        )
     base.update(raw)
     node_id = int(base["node_id"])
     if not 1 <= node_id <= 127:
@@ -249,12 +251,13 @@ def _axis(name: str, index: int, raw: dict[str, Any], rng: random.Random) -> Axi
     micro = int(base["microsteps"])
     if steps <= 0 or micro <= 0:
         raise ConfigError(f"{name}: full_steps_per_rev and microsteps must be > 0")
-    lead_mm = gear = 0.0
+    lead_mm = gear = backdrive = 0.0
     lines = 2500
     location = EncoderLocation.MOTOR
     if kind is AxisKind.LINEAR:
         lead_mm = _positive(name, "lead_mm", base["lead_mm"])
         resolution = _positive(name, "scale_resolution_mm", base["scale_resolution_mm"])
+        backdrive = _non_negative(name, "backdrive_speed_mm_s", base["backdrive_speed_mm_s"])
     else:
         gear = _positive(name, "gear_ratio", base["gear_ratio"])
         if gear != round(gear):
@@ -312,6 +315,7 @@ def _axis(name: str, index: int, raw: dict[str, Any], rng: random.Random) -> Axi
         encoder_location=location,
         home_switch_positive=side == "positive",
         encoder_lines=lines,
+        backdrive_speed_au_s=backdrive,
     )
 
 
@@ -338,14 +342,16 @@ def config_from_dict(raw: dict[str, Any] | None) -> DriveSetConfig:
     if bad_defaults:
         raise ConfigError(f"defaults: unknown key(s) {', '.join(bad_defaults)}")
     axes = []
-    for index, name in enumerate(JOINT_NAMES):
+    for name in JOINT_NAMES:
+        if not isinstance(per_axis.get(name) or {}, dict):
+            raise ConfigError(f"axes.{name} must be a mapping")
         own = dict(per_axis.get(name) or {})
-        kind = own.get("kind", "rotary" if name in ("J4", "J8") else "linear")
-        allowed = _LINEAR_KEYS if kind == "linear" else _ROTARY_KEYS
+        kind = _kind(name, own)
+        allowed = _LINEAR_KEYS if kind is AxisKind.LINEAR else _ROTARY_KEYS
         # a global default applies to the joints of the kind it names a unit of
         merged = {k: v for k, v in defaults.items() if k in allowed and k != "node_id"}
         merged.update(own)
-        axes.append(_axis(name, index, merged, rng))
+        axes.append(_axis(name, merged, rng))
     ids = [a.node_id for a in axes]
     if len(set(ids)) != len(ids):
         raise ConfigError(f"duplicate node IDs {ids}")

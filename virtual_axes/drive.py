@@ -20,9 +20,12 @@ from canopen.sdo import SdoAbortedError
 from canopen.sdo.server import SdoServer
 
 from dockctl.protocol import objects as od
-from dockctl.protocol.cia402 import OpMode, State
+from dockctl.protocol.cia402 import OpMode, QuickStopOption, State
 from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.errors import ScalingError
 from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
+from dockctl.protocol.joints import IDENTITY
+from dockctl.protocol.scaling import AxisScaling
 from dockctl.virtual_axes.application import Cia402Application
 from dockctl.virtual_axes.cia402 import StateMachine
 from dockctl.virtual_axes.config import AxisConfig, AxisKind
@@ -31,6 +34,8 @@ from dockctl.virtual_axes.nmt import COMMAND_TO_STATE, HeartbeatConsumer, Heartb
 from dockctl.virtual_axes.objects import (
     ABORT_CANNOT_MAP,
     ABORT_INVALID_VALUE,
+    ABORT_VALUE_TOO_LOW,
+    ABORT_WRONG_STATE,
     CompiledPdo,
     ObjectStore,
     load_object_dictionary,
@@ -46,6 +51,16 @@ from dockctl.virtual_axes.ramp import brake
 logger = logging.getLogger(__name__)
 
 _NUMERIC = frozenset(NUMBER_TYPES)
+SUPPORTED_QUICK_STOP_OPTIONS = frozenset(o.value for o in QuickStopOption)
+#: 0x608F:01/02, 0x6091:01/02, 0x6092:01/02 in AxisScaling's field order
+_SCALING_KEYS = (
+    (od.POSITION_ENCODER_RESOLUTION, od.POSITION_ENCODER_RESOLUTION_INCREMENTS),
+    (od.POSITION_ENCODER_RESOLUTION, od.POSITION_ENCODER_RESOLUTION_MOTOR_REVOLUTIONS),
+    (od.GEAR_RATIO, od.GEAR_RATIO_MOTOR_REVOLUTIONS),
+    (od.GEAR_RATIO, od.GEAR_RATIO_SHAFT_REVOLUTIONS),
+    (od.FEED_CONSTANT, od.FEED_CONSTANT_FEED),
+    (od.FEED_CONSTANT, od.FEED_CONSTANT_SHAFT_REVOLUTIONS),
+)
 _ABORT_COMMANDS = {
     NmtCommandSpecifier.STOP.value,
     NmtCommandSpecifier.ENTER_PRE_OPERATIONAL.value,
@@ -83,15 +98,11 @@ class Drive(ProcessData, Cia402Application):
         self.tick_s = 1.0 / tick_hz
         self.tick_us = round(1e6 / tick_hz)
         self._bus_send = send
-        self.physics = AxisPhysics(axis, self.tick_s)
-        p = self.physics
-        # feedback faster than the step generator can move, plus two lines: an encoder glitch
-        self._glitch_threshold = p.max_steps_per_tick / p.steps_per_count + 2 * p.quantum_counts
-        # sensor and step count disagree by more than 64 microsteps: the motor is blocked
-        self._stall_threshold = max(4 * p.quantum_counts, 64 / p.steps_per_count)
         self.store = ObjectStore(load_object_dictionary(self.node_id), self.node_id)
         self.values = self.store.values
         self.object_dictionary = self.store.object_dictionary
+        self.physics = AxisPhysics(axis, self.tick_s, self._scaling().counts_per_unit)
+        self._set_monitor_thresholds()
         self.sdo = SdoServer(0x600 + self.node_id, 0x580 + self.node_id, self)
         self.sdo.network = self  # SdoServer only calls network.send_message
         self.heartbeat = HeartbeatProducer(self._send, self.node_id, self.tick_us)
@@ -106,6 +117,44 @@ class Drive(ProcessData, Cia402Application):
         self.power_ups = 0
         self.emcy_log: list[tuple[int, EmcyCode, int]] = []  # (drive tick, code, detail)
         self._power_up()
+
+    def _set_monitor_thresholds(self) -> None:
+        p = self.physics
+        # feedback faster than the step generator can move, plus two lines: an encoder glitch
+        self._glitch_threshold = p.max_steps_per_tick / p.steps_per_count + 2 * p.quantum_counts
+        # sensor and step count disagree by more than 64 microsteps: the motor is blocked
+        self._stall_threshold = max(4 * p.quantum_counts, 64 / p.steps_per_count)
+
+    def _scaling(self) -> AxisScaling:
+        """The count unit the scaling objects 0x608F/0x6091/0x6092 give now.
+
+        Raises:
+            ScalingError: a value is 0 (or not an UNSIGNED32).
+        """
+        v = self.values
+        return AxisScaling(
+            self.axis.kind,
+            *(_int(v, key) for key in _SCALING_KEYS),
+        )
+
+    def _on_scaling(self, key: tuple[int, int], value: int, previous: int) -> None:
+        """A scaling object written: the drive's counts follow (docs/protocol.md §12)."""
+        if self.sm.power_enabled:
+            self.values[key] = previous
+            raise SdoAbortedError(ABORT_WRONG_STATE)  # not while the motor is energised
+        try:
+            scaling = self._scaling()
+        except ScalingError as err:
+            self.values[key] = previous
+            raise SdoAbortedError(ABORT_VALUE_TOO_LOW) from err
+        ratio = self.physics.rescale(scaling.counts_per_unit)
+        self.offset_counts = round(self.offset_counts * ratio)
+        self.demand = float(self.position_actual)
+        self.demand_velocity = 0.0
+        self._prev_raw = self.physics.raw_counts
+        self._velocity_raw = self.physics.raw_counts
+        self._set_monitor_thresholds()
+        self._apply_physics_objects()
 
     # ================================================================= SDO server hooks
     # SdoServer calls node.get_data / node.set_data and network.send_message.
@@ -158,8 +207,13 @@ class Drive(ProcessData, Cia402Application):
                 raise SdoAbortedError(ABORT_INVALID_VALUE)  # a mode this drive does not have
             self.values[key] = value
             return
+        if index == od.QUICK_STOP_OPTION_CODE and int(value) not in SUPPORTED_QUICK_STOP_OPTIONS:
+            raise SdoAbortedError(ABORT_INVALID_VALUE)  # docs/protocol.md §4: 2 or 6
+        previous = self.values.get(key)
         self.values[key] = value
-        if index == od.CONTROLWORD:
+        if key in _SCALING_KEYS:
+            self._on_scaling(key, int(value), previous)
+        elif index == od.CONTROLWORD:
             self._on_controlword(int(value))
         elif index == od.PRODUCER_HEARTBEAT_TIME:
             self.heartbeat.configure(int(value), self.drive_ticks)
@@ -185,6 +239,8 @@ class Drive(ProcessData, Cia402Application):
         if self.power_ups > 1:
             # the counter comes up at an arbitrary value; the mechanics have not moved
             seed = (self.axis.power_up_counts * 7919 + self.power_ups * 104729) % (2**21)
+            self.physics.set_unit(self._scaling().counts_per_unit)  # the default scaling
+            self._set_monitor_thresholds()
             self.physics.power_up(seed - 2**20)
         self.drive_ticks = 0
         self.sm = StateMachine()
@@ -196,15 +252,22 @@ class Drive(ProcessData, Cia402Application):
         self._refresh_live()
 
     def _apply_axis_objects(self) -> None:
-        """Identity, scaling and physics objects of this joint (the EDS holds a linear one)."""
+        """Identity and physics objects of this joint (the EDS holds a linear one). The
+        scaling objects keep their CiA 402 defaults: the host writes them (§12)."""
+        axis = self.axis
+        v = self.values
+        identity = IDENTITY[axis.kind]
+        v[(od.IDENTITY, od.IDENTITY_VENDOR_ID)] = identity.vendor_id
+        v[(od.IDENTITY, od.IDENTITY_PRODUCT_CODE)] = identity.product_code
+        v[(od.IDENTITY, od.IDENTITY_REVISION)] = identity.revision
+        v[(od.IDENTITY, od.IDENTITY_SERIAL)] = axis.node_id
+        self._apply_physics_objects()
+
+    def _apply_physics_objects(self) -> None:
+        """0x2030: the simulated mechanics in the drive's current counts."""
         axis = self.axis
         v = self.values
         rotary = axis.kind is AxisKind.ROTARY
-        v[(od.IDENTITY, od.IDENTITY_PRODUCT_CODE)] = (
-            od.PRODUCT_CODE_ROTARY if rotary else od.PRODUCT_CODE_LINEAR
-        )
-        v[(od.IDENTITY, od.IDENTITY_SERIAL)] = axis.node_id
-        v.update(axis.scaling().objects())
         p = self.physics
         cpa = p.counts_per_au
         v[(od.AXIS_PHYSICS, od.AP_NEGATIVE_LIMIT_SWITCH_COUNTS)] = round(p.neg_limit_au * cpa)
@@ -372,9 +435,10 @@ class Drive(ProcessData, Cia402Application):
         elif self.sm.power_enabled:
             self.ramp_down = False
             physics.tick(self.demand - self.offset_counts)
-        else:  # de-energised: the motor makes no steps, the demand follows the axis
+        else:  # de-energised: the motor makes no steps (whatever the sensor says), the demand
+            # follows the axis; a loaded lift back-drives (docs/virtual_axes.md)
             self.ramp_down = False
-            physics.tick(float(physics.raw_counts))
+            physics.idle()
             self.demand = float(physics.raw_counts + self.offset_counts)
             self.demand_velocity = 0.0
         raw = physics.raw_counts

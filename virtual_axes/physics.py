@@ -14,10 +14,15 @@ Model (see docs/virtual_axes.md):
 - The true carriage/table position is the power-up position plus the microsteps actually
   taken. Missed steps (an injected stall, or the mechanical end stop) are steps the counter
   made and the mechanics did not.
-- Positions are in the drive's counts (protocol.scaling: 1 µm linear, 0.0004° rotary). The
-  feedback (10 µm grating scale = 10 counts, or 2500-line encoder ×4 on the motor = 1 count)
-  quantises the true position to its lines; it starts at an arbitrary count at power-up (steppers and incremental
-  sensors forget where they are), so an axis is un-homed after every power-up.
+- Positions are in the drive's counts, whose unit follows the drive's scaling objects
+  0x608F/0x6091/0x6092 (protocol.scaling; at power-up the CiA 402 defaults of the EDS, 1 µm per
+  count; the host writes 0.0004° per count for a rotary table). The feedback (10 µm grating
+  scale, or 2500-line encoder ×4 on the motor) quantises the true position to its lines; it
+  starts at an arbitrary count at power-up (steppers and incremental sensors forget where they
+  are), so an axis is un-homed after every power-up.
+- A de-energised motor makes no steps (``idle``): the axis stays where it is, or, for a lift
+  carrying the segment (``backdrive_speed_au_s`` > 0), the load back-drives the ball screw
+  downward at that speed until the end stop. Energised, the motor holds its microstep.
 - Limit switches sit ``limit_overtravel_au`` beyond each end of the stroke; the home switch is
   active on one side of ``home_switch_au`` (positive by default); hard end stops sit beyond the switches.
 """
@@ -35,17 +40,16 @@ class AxisPhysics:
     Args:
         config: the joint's mechanics.
         tick_s: length of one drive tick in seconds.
+        counts_per_au: the drive's count unit (from its scaling objects), counts per mm/deg.
     """
 
-    def __init__(self, config: AxisConfig, tick_s: float) -> None:
+    def __init__(self, config: AxisConfig, tick_s: float, counts_per_au: float) -> None:
         self.config = config
         self.tick_s = tick_s
         self.au_per_step = config.au_per_microstep
-        self.counts_per_au = config.scaling().counts_per_unit
         self.resolution_au = config.feedback_resolution_au
-        #: position counts per feedback line (10 for the 10 µm scale at 1 count = 1 µm)
-        self.quantum_counts = max(1, round(self.resolution_au * self.counts_per_au))
-        self.steps_per_count = 1.0 / (self.counts_per_au * self.au_per_step)
+        self.set_unit(counts_per_au)
+        self._backdrive_au = config.backdrive_speed_au_s * tick_s
         self.max_steps_per_tick = config.max_step_rate_hz * tick_s
         self._lag_gain = tick_s / (config.follow_time_constant_s + tick_s)
         self.neg_limit_au = config.stroke_min_au - config.limit_overtravel_au
@@ -63,6 +67,32 @@ class AxisPhysics:
         self.power_up(config.power_up_counts)
 
     # ----------------------------------------------------------------------------- lifecycle
+    def set_unit(self, counts_per_au: float) -> None:
+        """Set the drive's count unit without keeping the reported count (power-up)."""
+        self.counts_per_au = counts_per_au
+        #: position counts per feedback line (10 for the 10 µm scale at 1 count = 1 µm)
+        self.counts_per_line = self.resolution_au * counts_per_au
+        self.quantum_counts = max(1, round(self.counts_per_line))
+        self.steps_per_count = 1.0 / (counts_per_au * self.au_per_step)
+
+    def rescale(self, counts_per_au: float) -> float:
+        """The drive's count unit changed (0x608F/0x6091/0x6092 written).
+
+        The feedback keeps reporting the same physical position, now in the new unit.
+
+        Returns:
+            new counts per old count (the drive scales its own count-valued state by it).
+        """
+        ratio = counts_per_au / self.counts_per_au
+        plain = self.raw_counts - self.glitch_counts
+        self.set_unit(counts_per_au)
+        lines = self._lines(self.true_position_au)
+        self._count_base = round(plain * ratio) - round(lines * self.counts_per_line)
+        self.glitch_counts = round(self.glitch_counts * ratio)
+        self._update_sensors()
+        self.rereference()
+        return ratio
+
     def power_up(self, counts_at_power_up: int) -> None:
         """Forget the motor and sensor positions; the mechanics stay where they are.
 
@@ -75,7 +105,9 @@ class AxisPhysics:
         self.step_count = 0  # microsteps the step generator made since power-up
         self.motor_steps_f = 0.0
         self.motor_velocity_steps_s = 0.0
-        self._count_base = counts_at_power_up - self._lines(self._origin_au) * self.quantum_counts
+        self._count_base = counts_at_power_up - round(
+            self._lines(self._origin_au) * self.counts_per_line
+        )
         self.raw_counts = counts_at_power_up
         self.rereference()
         self._update_sensors()
@@ -123,6 +155,21 @@ class AxisPhysics:
             self._update_sensors()
         self._count_glitch()
 
+    def idle(self) -> None:
+        """One drive tick with the motor de-energised: no step is made (whatever the sensor
+        says); a loaded lift back-drives downward to its end stop."""
+        self.motor_velocity_steps_s = 0.0
+        drop = self._backdrive_au
+        if drop > 0.0 and self.true_position_au > self.neg_stop_au:
+            position = max(self.neg_stop_au, self.true_position_au - drop)
+            # the screw turns the rotor: the mechanics move without a commanded step
+            self._origin_au += position - self.true_position_au
+            self.true_position_au = position
+            self._update_sensors()
+        elif self.glitch_ticks:
+            self._update_sensors()
+        self._count_glitch()
+
     def _move_mechanics(self, steps: int) -> None:
         if self.stall_ticks > 0:
             return  # the rotor slips: every commanded step is lost
@@ -155,7 +202,9 @@ class AxisPhysics:
     def _update_sensors(self) -> None:
         position = self.true_position_au
         self.raw_counts = (
-            self._lines(position) * self.quantum_counts + self._count_base + self.glitch_counts
+            round(self._lines(position) * self.counts_per_line)
+            + self._count_base
+            + self.glitch_counts
         )
         self.neg_limit = position <= self.neg_limit_au or self.forced_neg_limit
         self.pos_limit = position >= self.pos_limit_au or self.forced_pos_limit

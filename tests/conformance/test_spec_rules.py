@@ -250,10 +250,14 @@ def test_every_eds_object_reads_back_its_default(wire: Wire) -> None:
     assert not wrong, wrong
 
 
-def test_rotary_drive_reports_its_scaling(wire: Wire) -> None:
-    """J4 (node 4) is a KYCT140: its 0x608F/0x6091/0x6092 give protocol's rotary scaling."""
-    for (index, sub), value in p.KYCT140_SCALING.objects().items():
+def test_rotary_drive_powers_up_with_default_scaling_and_its_own_identity(wire: Wire) -> None:
+    """J4 (node 4) is a KYCT140: its identity says so; its scaling objects hold the CiA 402
+    (EDS) defaults until the host writes the rotary values (§4, §12)."""
+    for (index, sub), value in p.KYCT125_SCALING.objects().items():  # the EDS defaults
         assert wire.read(index, sub, node=4) == value, hex(index)
     assert wire.read(od.IDENTITY, od.IDENTITY_PRODUCT_CODE, node=4) == od.PRODUCT_CODE_ROTARY
+    assert wire.read(od.IDENTITY, od.IDENTITY_VENDOR_ID, node=4) == od.KYCT_VENDOR_ID
+    assert wire.read(od.IDENTITY, od.IDENTITY_REVISION, node=4) == od.REVISION_ROTARY
     assert wire.read(od.AXIS_PHYSICS, od.AP_AXIS_KIND, node=4) == 1
     assert wire.read(od.IDENTITY, od.IDENTITY_PRODUCT_CODE, node=1) == od.PRODUCT_CODE_LINEAR
+    assert wire.read(od.IDENTITY, od.IDENTITY_REVISION, node=1) == od.REVISION_LINEAR

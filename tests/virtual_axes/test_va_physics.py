@@ -6,6 +6,7 @@ import dataclasses
 
 import pytest
 
+from dockctl.protocol.joints import joint
 from dockctl.virtual_axes.config import config_from_dict
 from dockctl.virtual_axes.physics import AxisPhysics
 
@@ -17,13 +18,18 @@ def axis(name: str, **changes):
     return next(a for a in config.axes if a.name == name)
 
 
+def physics_of(config) -> AxisPhysics:
+    """The physics of a joint whose drive the host configured with the joint table's scaling."""
+    return AxisPhysics(config, TICK_S, joint(config.name).scaling.counts_per_unit)
+
+
 def run(physics: AxisPhysics, demand_counts: float, ticks: int) -> None:
     for _ in range(ticks):
         physics.tick(demand_counts)
 
 
 def test_linear_feedback_is_quantised_to_the_10_um_scale() -> None:
-    p = AxisPhysics(axis("J1", initial_position_mm=0.0, power_up_counts=0), TICK_S)
+    p = physics_of(axis("J1", initial_position_mm=0.0, power_up_counts=0))
     assert p.quantum_counts == 10
     seen = set()
     start = p.raw_counts
@@ -38,7 +44,7 @@ def test_linear_feedback_is_quantised_to_the_10_um_scale() -> None:
 
 
 def test_rotary_encoder_on_the_motor_gives_0_0004_deg_counts() -> None:
-    p = AxisPhysics(axis("J4", initial_position_deg=0.0, power_up_counts=0), TICK_S)
+    p = physics_of(axis("J4", initial_position_deg=0.0, power_up_counts=0))
     assert p.quantum_counts == 1
     assert p.counts_per_au == pytest.approx(2500.0)
     run(p, p.raw_counts + 2500, 200)  # one degree
@@ -47,18 +53,18 @@ def test_rotary_encoder_on_the_motor_gives_0_0004_deg_counts() -> None:
 
 
 def test_rotary_encoder_on_the_table_is_coarser() -> None:
-    p = AxisPhysics(
-        axis("J8", encoder_location="output", initial_position_deg=0.0, power_up_counts=0), TICK_S
+    p = physics_of(
+        axis("J8", encoder_location="output", initial_position_deg=0.0, power_up_counts=0)
     )
     assert p.quantum_counts == 90  # 360/10000 deg per line = 90 counts of 0.0004 deg
 
 
 def test_following_lags_and_respects_the_step_rate() -> None:
     cfg = axis("J2", initial_position_mm=0.0, power_up_counts=0, max_step_rate_hz=6400.0)
-    p = AxisPhysics(cfg, TICK_S)
+    p = physics_of(cfg)
     run(p, 100_000.0, 1000)  # 100 mm away: the step rate limits to 6400 µsteps/s = 10 mm/s
     assert p.true_position_au == pytest.approx(10.0, abs=0.01)
-    fast = AxisPhysics(axis("J2", initial_position_mm=0.0, power_up_counts=0), TICK_S)
+    fast = physics_of(axis("J2", initial_position_mm=0.0, power_up_counts=0))
     fast.tick(100.0)  # 0.1 mm step demand: the first-order lag (2 ms) takes a third per tick
     assert fast.true_position_au == pytest.approx(0.1 / 3, abs=fast.au_per_step)
     fast.tick(1000.0)  # a big step: 64 000 µsteps/s = 64 µsteps = 0.1 mm per tick at most
@@ -69,7 +75,7 @@ def test_following_lags_and_respects_the_step_rate() -> None:
 
 def test_integration_is_deterministic() -> None:
     cfg = axis("J3")
-    a, b = AxisPhysics(cfg, TICK_S), AxisPhysics(cfg, TICK_S)
+    a, b = physics_of(cfg), physics_of(cfg)
     demands = [a.raw_counts + 37.3 * k for k in range(3000)]
     for d in demands:
         a.tick(d)
@@ -80,7 +86,7 @@ def test_integration_is_deterministic() -> None:
 
 def test_switches_sit_beyond_the_stroke() -> None:
     cfg = axis("J2", initial_position_mm=0.0, power_up_counts=0)
-    p = AxisPhysics(cfg, TICK_S)
+    p = physics_of(cfg)
     assert (p.neg_limit, p.pos_limit, p.home_switch) == (False, False, True)
     run(p, p.raw_counts + 51_000, 3000)  # 51 mm: past the +50 mm stroke, before the switch
     assert not p.pos_limit
@@ -92,14 +98,14 @@ def test_switches_sit_beyond_the_stroke() -> None:
 
 
 def test_home_switch_polarity() -> None:
-    p = AxisPhysics(axis("J2", initial_position_mm=-1.0, home_switch_side="negative"), TICK_S)
+    p = physics_of(axis("J2", initial_position_mm=-1.0, home_switch_side="negative"))
     assert p.home_switch
-    q = AxisPhysics(axis("J2", initial_position_mm=-1.0), TICK_S)
+    q = physics_of(axis("J2", initial_position_mm=-1.0))
     assert not q.home_switch
 
 
 def test_stall_loses_steps_and_the_sensor_sees_it() -> None:
-    p = AxisPhysics(axis("J1", initial_position_mm=0.0, power_up_counts=0), TICK_S)
+    p = physics_of(axis("J1", initial_position_mm=0.0, power_up_counts=0))
     p.inject_stall(100)
     run(p, 2000.0, 100)
     assert p.true_position_au == 0.0
@@ -108,7 +114,7 @@ def test_stall_loses_steps_and_the_sensor_sees_it() -> None:
 
 
 def test_missed_steps_and_encoder_glitch() -> None:
-    p = AxisPhysics(axis("J1", initial_position_mm=0.0, power_up_counts=0), TICK_S)
+    p = physics_of(axis("J1", initial_position_mm=0.0, power_up_counts=0))
     p.inject_missed_steps(64)  # 0.1 mm
     run(p, 1000.0, 200)
     assert p.true_position_au == pytest.approx(0.9, abs=0.002)
@@ -120,7 +126,7 @@ def test_missed_steps_and_encoder_glitch() -> None:
 
 
 def test_power_up_forgets_the_counter_but_not_the_place() -> None:
-    p = AxisPhysics(axis("J1", initial_position_mm=12.0, power_up_counts=0), TICK_S)
+    p = physics_of(axis("J1", initial_position_mm=12.0, power_up_counts=0))
     run(p, 3000.0, 500)
     where = p.true_position_au
     p.power_up(123_456)
