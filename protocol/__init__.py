@@ -31,7 +31,7 @@ from dockctl.protocol.cia402 import (
 from dockctl.protocol.cobid import DEFAULT_JOINT_NODE_IDS, HOST_NODE_ID, Function, cob_id, parse_cob_id
 from dockctl.protocol.codec import MESSAGE_TYPES, Message, decode, encode
 from dockctl.protocol.eds import EDS_PATH
-from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.emcy import EmcyCode, describe_emcy
 from dockctl.protocol.errors import DecodeError, EncodeError, ProtocolError, ScalingError
 from dockctl.protocol.joints import (
     JOINT_NAMES,
@@ -102,6 +102,7 @@ __all__ = [
     "TargetPdo",
     "cob_id",
     "decode",
+    "describe_emcy",
     "encode",
     "homing_status",
     "joint",

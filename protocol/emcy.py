@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import enum
 
+from dockctl.protocol.errors import EncodeError
+
 # 0x1001 error register bits (CiA 301 table 48)
 ER_GENERIC = 1 << 0
 ER_CURRENT = 1 << 1
@@ -27,7 +29,7 @@ class EmcyCode(enum.Enum):
     SOFTWARE_LIMIT = 0x8612  # CiA 402 "reference limit": a setpoint outside 0x607D
     MOTOR_BLOCKED = 0x7121  # CiA 402: stall / missed steps detected
     ENCODER_GLITCH = 0x7305  # CiA 402: incremental sensor 1 fault (feedback jump)
-    NETWORK_ESTOP = 0x9000  # CiA 301 "external error": NMT e-stop (abort connection)
+    NETWORK_ESTOP = 0x9000  # CiA 301 "external": NMT e-stop (abort connection)
     SETPOINT_UNDERRUN = 0xFF01  # the setpoint for a due slot had not arrived (late or never)
     SETPOINT_SEQUENCE = 0xFF02  # a setpoint with a slot other than the expected next one
     BUFFER_OVERFLOW = 0xFF03  # a setpoint arrived with the buffer full (0x60C4:02)
@@ -94,3 +96,64 @@ class LimitSwitch(enum.Enum):
 
     NEGATIVE = 1
     POSITIVE = 2
+
+
+#: The CiA 301 error code classes (table 21: the high byte, or its high nibble); 0x00xx other
+#: than 0x0000 (error reset) is no class.
+_CLASSES: tuple[tuple[int, int, str], ...] = (
+    (0xFF00, 0xFF00, "device specific"),
+    (0xF000, 0xFF00, "additional functions"),
+    (0x9000, 0xFF00, "external"),
+    (0x8000, 0xF000, "monitoring"),
+    (0x7000, 0xF000, "additional modules"),
+    (0x6000, 0xF000, "device software"),
+    (0x5000, 0xFF00, "device hardware"),
+    (0x4000, 0xF000, "temperature"),
+    (0x3000, 0xF000, "voltage"),
+    (0x2000, 0xF000, "current"),
+    (0x1000, 0xFF00, "generic"),
+    (0x0000, 0xFF00, "unclassified"),
+)
+
+
+def code_from(value: int) -> EmcyCode | int:
+    """The ``EmcyCode`` member of a u16 error code, or the int itself when this drive does not
+    define it (a code from another device or a newer firmware: still an error).
+
+    Raises:
+        EncodeError: not an int within 0..0xFFFF.
+    """
+    if isinstance(value, EmcyCode):
+        return value
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 0xFFFF:
+        raise EncodeError(f"EMCY code {value!r} is not a u16")
+    try:
+        return EmcyCode(value)
+    except ValueError:
+        return value
+
+
+def code_value(code: EmcyCode | int) -> int:
+    """The u16 of a code given as a member or an int."""
+    return code.value if isinstance(code, EmcyCode) else int(code)
+
+
+def code_class(code: EmcyCode | int) -> str:
+    """The CiA 301 class of an error code (``0x4310`` -> ``"temperature"``, ``0x9001`` ->
+    ``"external"``); ``"reserved"`` for the ranges CiA 301 leaves unused."""
+    value = code_value(code)
+    for base, mask, name in _CLASSES:
+        if value & mask == base:
+            return name
+    return "reserved"
+
+
+def describe_emcy(code: EmcyCode | int) -> str:
+    """One phrase for an error code: the name of a code this drive defines, else its CiA 301
+    class with the raw value (``0x4310`` -> ``"temperature error 0x4310 (not a KYCT code)"``).
+    """
+    value = code_value(code)
+    known = code_from(value)
+    if isinstance(known, EmcyCode):
+        return f"{known.name.lower().replace('_', ' ')} (0x{value:04X})"
+    return f"{code_class(value)} error 0x{value:04X} (not a KYCT code)"

@@ -21,7 +21,7 @@ from dockctl.protocol.cobid import (
     cob_id,
     parse_cob_id,
 )
-from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.emcy import EmcyCode, code_from, code_value
 from dockctl.protocol.errors import DecodeError, EncodeError
 from dockctl.protocol.timing import SYNC_COUNTER_OVERFLOW
 
@@ -138,10 +138,14 @@ class Emcy:
     (so the host sees the resulting CiA 402 state even where PDOs are off), the interpolation
     slot (mod 2^16) being applied (or the period counter outside a stream) and a code-specific
     detail byte (:class:`dockctl.protocol.emcy.HomingFailure`, :class:`dockctl.protocol.emcy.LimitSwitch`, 0).
+
+    ``code`` is the :class:`EmcyCode` member when this drive defines the value, else the raw
+    int (any u16 decodes: an unknown code is still an error, see ``describe_emcy``); an int
+    that names a known code is stored as its member, so both spellings compare equal.
     """
 
     node_id: int
-    code: EmcyCode
+    code: EmcyCode | int
     error_register: int
     statusword: int
     slot: int = 0
@@ -149,7 +153,7 @@ class Emcy:
 
     def __post_init__(self) -> None:
         check_node_id(self.node_id)
-        check_enum("code", self.code, EmcyCode)
+        object.__setattr__(self, "code", code_from(self.code))
         check_int("error_register", self.error_register, U8)
         check_int("statusword", self.statusword, U16)
         check_int("slot", self.slot, U16)
@@ -161,7 +165,7 @@ class Emcy:
 
     def encode(self) -> tuple[int, bytes]:
         data = _EMCY.pack(
-            self.code.value, self.error_register, self.statusword, self.slot, self.detail
+            code_value(self.code), self.error_register, self.statusword, self.slot, self.detail
         )
         return cob_id(Function.EMCY, self.node_id), data
 
@@ -171,8 +175,6 @@ class Emcy:
         check_length("EMCY", data, 8)
         code, register, statusword, slot, detail = _EMCY.unpack(data)
         try:
-            return cls(
-                node_id, enum_from("EMCY code", code, EmcyCode), register, statusword, slot, detail
-            )
+            return cls(node_id, code_from(code), register, statusword, slot, detail)
         except EncodeError as err:
             raise DecodeError(f"EMCY: {err}") from err

@@ -30,7 +30,7 @@ from dockctl.protocol import objects as od
 from dockctl.protocol._fields import I32, U16, U32, check_enum, check_int, check_length, enum_from
 from dockctl.protocol.cia402 import OpMode, state_from_statusword
 from dockctl.protocol.cobid import Function, check_node_id, cob_id, parse_cob_id
-from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.emcy import EmcyCode, code_from, code_value
 from dockctl.protocol.errors import DecodeError, EncodeError
 
 
@@ -327,16 +327,18 @@ class StatusPdo:
     node_id: int
     statusword: int
     op_mode_display: OpMode
-    error_code: EmcyCode
+    error_code: EmcyCode | int  # 0x603F: the member when known, else the raw u16 (as Emcy)
 
     def __post_init__(self) -> None:
         check_node_id(self.node_id)
         _check_statusword(self.statusword)
         check_enum("op_mode_display", self.op_mode_display, OpMode)
-        check_enum("error_code", self.error_code, EmcyCode)
+        object.__setattr__(self, "error_code", code_from(self.error_code))
 
     def encode(self) -> tuple[int, bytes]:
-        data = _TPDO2.pack(self.statusword, self.op_mode_display.value, self.error_code.value)
+        data = _TPDO2.pack(
+            self.statusword, self.op_mode_display.value, code_value(self.error_code)
+        )
         return cob_id(Function.TPDO2, self.node_id), data
 
     @classmethod
@@ -349,7 +351,7 @@ class StatusPdo:
                 node_id,
                 statusword,
                 enum_from("op_mode_display", mode, OpMode),
-                enum_from("error_code", code, EmcyCode),
+                code_from(code),
             )
 
 

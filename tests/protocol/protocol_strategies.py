@@ -19,6 +19,8 @@ statuswords = st.builds(
     u16,
 )
 expedited = st.binary(min_size=1, max_size=4)
+#: EMCY / 0x603F codes: this drive's, or any u16 (a code it does not define decodes as the int)
+emcy_codes = st.sampled_from(p.EmcyCode) | u16
 
 
 def _sdo_request(
@@ -47,7 +49,7 @@ MESSAGES = {
     ),
     p.Sync: st.builds(p.Sync, st.none() | st.integers(1, 240)),
     p.Heartbeat: st.builds(p.Heartbeat, node_ids, st.sampled_from(p.NmtState)),
-    p.Emcy: st.builds(p.Emcy, node_ids, st.sampled_from(p.EmcyCode), u8, statuswords, u16, u8),
+    p.Emcy: st.builds(p.Emcy, node_ids, emcy_codes, u8, statuswords, u16, u8),
     p.ControlPdo: st.builds(p.ControlPdo, node_ids, u16, st.sampled_from(p.OpMode)),
     p.SetpointPdo: st.builds(
         p.SetpointPdo,
@@ -59,7 +61,7 @@ MESSAGES = {
     p.TargetPdo: st.builds(p.TargetPdo, node_ids, i32, u32),
     p.FeedbackPdo: st.builds(p.FeedbackPdo, node_ids, i32, statuswords, u16),
     p.StatusPdo: st.builds(
-        p.StatusPdo, node_ids, statuswords, st.sampled_from(p.OpMode), st.sampled_from(p.EmcyCode)
+        p.StatusPdo, node_ids, statuswords, st.sampled_from(p.OpMode), emcy_codes
     ),
     p.DiagnosticsPdo: st.builds(p.DiagnosticsPdo, node_ids, i32, i32),
     p.SdoRequest: st.builds(

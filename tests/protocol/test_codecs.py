@@ -56,11 +56,11 @@ def test_wrong_length_is_a_decode_error(message: p.Message, extra: bytes) -> Non
         (0x080, b"\xf1", "SYNC counter 241"),
         (0x701, b"\x85", "heartbeat with a toggle bit"),
         (0x701, b"\x01", "unknown NMT state"),
-        (0x081, bytes.fromhex("3412001782000000"), "unknown EMCY code"),
+        (0x081, bytes.fromhex("10430817820000"), "EMCY of 7 bytes"),
         (0x081, bytes.fromhex("01ff910100000000"), "statusword of no state"),
         (0x201, bytes.fromhex("0f0003"), "unsupported mode 3"),
         (0x301, bytes.fromhex("00000000000002"), "reserved setpoint flag"),
-        (0x281, bytes.fromhex("3702070100"), "unknown error code 0x0001"),
+        (0x281, bytes.fromhex("37020701"), "TPDO2 of 4 bytes"),
         (0x181, bytes.fromhex("0000000001000000"), "statusword 0x0001"),
         (0x481, bytes(8), "TPDO4 disabled"),
         (0x501, bytes(8), "RPDO4 disabled"),
@@ -95,6 +95,10 @@ def test_strict_rejections(can_id: int, data: bytes, why: str) -> None:
         lambda: p.Sync(0),
         lambda: p.NmtCommand(p.NmtCommandSpecifier.START, 128),
         lambda: p.Emcy(1, p.EmcyCode.NO_ERROR, 256, 0x40),
+        lambda: p.Emcy(1, 0x10000, 0x09, 0x40),
+        lambda: p.Emcy(1, -1, 0x09, 0x40),
+        lambda: p.Emcy(1, "0x4310", 0x09, 0x40),  # type: ignore[arg-type]
+        lambda: p.StatusPdo(1, 0x40, p.OpMode.NO_MODE, 0x10000),
         lambda: p.SdoRequest(1, p.SdoRequestKind.DOWNLOAD, 0x6040, 0, b""),
         lambda: p.SdoRequest(1, p.SdoRequestKind.DOWNLOAD, 0x6040, 0, b"12345"),
         lambda: p.SdoRequest(1, p.SdoRequestKind.UPLOAD, 0x6040, 0, b"1"),
@@ -125,3 +129,46 @@ def test_errors_form_one_tree() -> None:
 
 def test_estop_is_one_broadcast_frame() -> None:
     assert p.encode(p.ESTOP) == (0x000, b"\x80\x00")
+
+
+def test_an_emcy_code_this_drive_does_not_define_decodes_as_its_int() -> None:
+    """CiA 301 0x4310 (excess temperature): any code is an error, known or not."""
+    emcy = p.decode(0x083, bytes.fromhex("104309178202000000")[:8])
+    assert emcy == p.Emcy(3, 0x4310, 0x09, 0x0217 | 0x8000, 0x0002, 0)
+    assert emcy.code == 0x4310 and not isinstance(emcy.code, p.EmcyCode)
+    assert p.encode(emcy) == (0x083, bytes.fromhex("1043091782020000"))
+    assert p.describe_emcy(emcy.code) == "temperature error 0x4310 (not a KYCT code)"
+    status = p.decode(0x283, bytes.fromhex("3702071043"))
+    assert status.error_code == 0x4310
+
+
+def test_a_known_code_given_as_int_is_the_member() -> None:
+    emcy = p.Emcy(1, 0x9000, 0x11, 0x8217, 258, 0x80)
+    assert emcy.code is p.EmcyCode.NETWORK_ESTOP
+    assert emcy == p.Emcy(1, p.EmcyCode.NETWORK_ESTOP, 0x11, 0x8217, 258, 0x80)
+    assert p.encode(emcy) == (0x081, bytes.fromhex("0090111782020180"))
+
+
+@pytest.mark.parametrize(
+    ("code", "text"),
+    [
+        (p.EmcyCode.HOST_HEARTBEAT_LOST, "host heartbeat lost (0x8130)"),
+        (0x7305, "encoder glitch (0x7305)"),
+        (0x4310, "temperature error 0x4310 (not a KYCT code)"),
+        (0x2310, "current error 0x2310 (not a KYCT code)"),
+        (0x3210, "voltage error 0x3210 (not a KYCT code)"),
+        (0x5000, "device hardware error 0x5000 (not a KYCT code)"),
+        (0x5530, "reserved error 0x5530 (not a KYCT code)"),
+        (0xF001, "additional functions error 0xF001 (not a KYCT code)"),
+        (0xF100, "reserved error 0xF100 (not a KYCT code)"),
+        (0x6100, "device software error 0x6100 (not a KYCT code)"),
+        (0x8110, "monitoring error 0x8110 (not a KYCT code)"),
+        (0x9001, "external error 0x9001 (not a KYCT code)"),
+        (0x1000, "generic error 0x1000 (not a KYCT code)"),
+        (0xFF7E, "device specific error 0xFF7E (not a KYCT code)"),
+        (0x00FF, "unclassified error 0x00FF (not a KYCT code)"),
+        (0xA000, "reserved error 0xA000 (not a KYCT code)"),
+    ],
+)
+def test_describe_emcy_names_codes_and_cia301_classes(code, text: str) -> None:
+    assert p.describe_emcy(code) == text
