@@ -243,6 +243,7 @@ OBJECTS: tuple[Obj, ...] = (
         (od.FI_ENCODER_GLITCH_COUNTS, e("Encoder glitch", I32, "rw", 0, unit="counts")),
         (od.FI_LIMIT_SWITCH_TRIP, e("Limit switch trip", U8, "rw", 0)),
         (od.FI_MUTE, e("Mute", U8, "rw", 0)),
+        (od.FI_CRASH, e("Crash the simulator", U8, "rw", 0)),
     ),
     group(
         od.AXIS_PHYSICS,

@@ -18,11 +18,17 @@ Imports ``protocol`` and never ``host``. See docs/virtual_axes.md.
 
 from dockctl.virtual_axes.drive_set import LOCAL_UDP_GROUP, DriveSet, Faults
 from dockctl.virtual_axes.embedded import EmbeddedBackend
-from dockctl.virtual_axes.errors import ConfigError, NotRunningError, VirtualAxesError
+from dockctl.virtual_axes.errors import (
+    ConfigError,
+    DriveLoopCrashed,
+    NotRunningError,
+    VirtualAxesError,
+)
 
 __all__ = [
     "LOCAL_UDP_GROUP",
     "ConfigError",
+    "DriveLoopCrashed",
     "DriveSet",
     "EmbeddedBackend",
     "Faults",

@@ -5,7 +5,8 @@
     dockctl virtual-axes --interface socketcan --channel vcan0 --config axes.yaml
 
 Runs until SIGINT or SIGTERM, then stops the drives and closes the bus. Exit codes: 0 clean
-stop, 2 bad configuration or bus arguments.
+stop, 1 the drive loop crashed (a bug: the traceback is logged, the process ends rather than
+leave a silent bus), 2 bad configuration or bus arguments.
 """
 
 from __future__ import annotations
@@ -93,7 +94,16 @@ def run(args: argparse.Namespace) -> int:
                 flush=True,
             )
             period = args.status_period_s
-            while not stop.wait(period if period > 0 else 0.5):
+            while not stop.wait(period if period > 0 else 0.1):
+                if drive_set.loop.crash_event.is_set():
+                    err = drive_set.loop.crashed
+                    print(
+                        f"virtual-axes: the drive loop crashed ({type(err).__name__}: {err}); "
+                        "stopping: the drives are no longer on the bus",
+                        file=sys.stderr,
+                        flush=True,
+                    )
+                    return 1
                 if period > 0:
                     s = drive_set.stats()
                     logger.warning(
@@ -103,8 +113,8 @@ def run(args: argparse.Namespace) -> int:
                         s.frames_sent,
                         100.0 * s.cpu_s / max(s.wall_s, 1e-9),
                     )
-            if args.stats_json:
-                write_stats(drive_set.stats(), args.stats_json)
+            if args.stats_json and not write_stats(drive_set.stats(), args.stats_json):
+                return 2
         print("virtual-axes: stopped", file=sys.stderr, flush=True)
         return 0
     finally:
@@ -125,6 +135,7 @@ def summarise(stats: LoopStats) -> dict[str, Any]:
         "frames_received": stats.frames_received,
         "frames_sent": stats.frames_sent,
         "own_frames_dropped": stats.own_frames_dropped,
+        "frames_malformed": stats.frames_malformed,
         "send_errors": stats.send_errors,
         "clock_resyncs": stats.clock_resyncs,
         "lateness_p50_ms": pct(0.5),
@@ -136,8 +147,14 @@ def summarise(stats: LoopStats) -> dict[str, Any]:
     }
 
 
-def write_stats(stats: LoopStats, path: str) -> None:
-    Path(path).write_text(json.dumps(summarise(stats), indent=1), encoding="utf-8")
+def write_stats(stats: LoopStats, path: str) -> bool:
+    """Write the statistics JSON; False (and one line on stderr) if the file cannot be written."""
+    try:
+        Path(path).write_text(json.dumps(summarise(stats), indent=1), encoding="utf-8")
+    except OSError as err:
+        print(f"virtual-axes: cannot write --stats-json {path}: {err}", file=sys.stderr)
+        return False
+    return True
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

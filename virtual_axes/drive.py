@@ -69,6 +69,10 @@ _ABORT_COMMANDS = {
 }
 
 
+class InjectedCrash(RuntimeError):
+    """A deliberate crash of the drive loop (fault injection 0x2020:08 / ``Faults.crash``)."""
+
+
 def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
     value = values.get(key, default)
     return int(value) if value is not None else default
@@ -110,12 +114,15 @@ class Drive(ProcessData, Cia402Application):
         self.routes_changed = True
         self.muted = False
         self._mute_pending = False
+        self.crash_pending = False
         self.online = False  # set by DriveSet.start: frames go out from then on
         #: drive ticks due but not yet run while a frame is handled (set by the loop owner)
         self.pending_ticks: Callable[[], int] = lambda: 0
         self.drive_ticks = 0  # since power-up
         self.power_ups = 0
         self.emcy_log: list[tuple[int, EmcyCode, int]] = []  # (drive tick, code, detail)
+        #: received frames dropped for a wrong length (CiA 301 leaves them unprocessed)
+        self.malformed_frames = 0
         self._power_up()
 
     def _set_monitor_thresholds(self) -> None:
@@ -343,15 +350,30 @@ class Drive(ProcessData, Cia402Application):
             self._bus_send(can_id, data)
 
     # ================================================================= received frames
+    def _malformed(self, can_id: int, data: bytes) -> None:
+        self.malformed_frames += 1
+        logger.debug("node %d: dropped 0x%03X with %d bytes", self.node_id, can_id, len(data))
+
     def _on_sdo(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if len(data) != 8:
+            self._malformed(can_id, data)  # an SDO frame has 8 bytes (CiA 301 §7.2.4.3)
+            return
         if self.nmt_state is NmtState.STOPPED:
             return  # no SDO in STOPPED (CiA 301)
+        if self.sdo._index is None:
+            # python-canopen 2.4's SdoServer.abort() packs the index of the last request: with
+            # none yet (a first frame with an invalid command specifier) it raised struct.error
+            # and ended the drive loop; an abort then names the frame's own object
+            self.sdo._index, self.sdo._subindex = int.from_bytes(data[1:3], "little"), data[3]
         self.sdo.on_request(can_id, data, timestamp)
         if self.tpdos:
             self._change_pdos()
 
     def _on_nmt(self, can_id: int, data: bytes, timestamp: float) -> None:
-        if len(data) != 2 or data[1] not in (0, self.node_id):
+        if len(data) != 2:
+            self._malformed(can_id, data)
+            return
+        if data[1] not in (0, self.node_id):
             return
         command = data[0]
         stop = NmtCommandSpecifier.STOP.value
@@ -394,11 +416,17 @@ class Drive(ProcessData, Cia402Application):
             self.muted = muted
 
     def _on_host_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if len(data) != 1:
+            self._malformed(can_id, data)  # not a heartbeat: it does not feed the monitor
+            return
         self.consumer.received(self.arrival_tick())
 
     # ================================================================= the tick
     def tick(self, loop_ticks: int) -> None:
         """One drive tick: state reactions, the active mode, physics, monitors, TPDOs."""
+        if self.crash_pending:
+            self.crash_pending = False
+            raise InjectedCrash(f"node {self.node_id}: crash injected")
         if self._mute_pending:
             self._mute_pending = False
             self.muted = True
@@ -470,6 +498,8 @@ class Drive(ProcessData, Cia402Application):
         elif subindex == od.FI_MUTE:
             if value:
                 self._mute_pending = True  # after the SDO acknowledgement has gone out
+        elif subindex == od.FI_CRASH:
+            self.crash_pending = bool(value)  # in the next tick, after the acknowledgement
         elif subindex not in (od.FI_DROP_SETPOINTS, od.FI_DELAY_SETPOINTS_MS):
             raise SdoAbortedError(ABORT_INVALID_VALUE)
 

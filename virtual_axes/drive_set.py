@@ -149,6 +149,12 @@ class Faults:
             drive.muted = False
             drive.power_cycle()
 
+    def crash(self, joint: str | int) -> None:
+        """The drive loop raises in its next tick (as a bug would): the loop thread ends,
+        ``crashed`` names the error, the hosting process must end."""
+        with self._set.loop.lock:
+            self._drive(joint).crash_pending = True
+
     def reset_node(self, joint: str | int) -> None:
         """Power loss / node reset: boot-up message, every object to its default, un-homed."""
         with self._set.loop.lock:
@@ -255,6 +261,10 @@ class DriveSet:
         """Manual clock only: advance every drive ``ticks`` drive ticks."""
         self.loop.step(ticks)
 
+    def check_alive(self) -> None:
+        """Raise ``DriveLoopCrashed`` if the drive loop thread died."""
+        self.loop.check_alive()
+
     # ---------------------------------------------------------------- access
     def drive(self, joint: str | int) -> Drive:
         """The drive of a joint name (``"J3"``) or node ID.
@@ -268,11 +278,13 @@ class DriveSet:
 
     def true_position(self, joint: str | int) -> float:
         """Ground truth: the joint's physical position, mm (linear) or degrees (rotary)."""
+        self.check_alive()
         with self.loop.lock:
             return self.drive(joint).true_position()
 
     def true_positions(self) -> dict[str, float]:
         """Ground truth of every joint, mm / degrees, by joint name."""
+        self.check_alive()
         with self.loop.lock:
             return {name: d.true_position() for name, d in self.drives.items()}
 

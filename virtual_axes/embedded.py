@@ -63,7 +63,13 @@ class EmbeddedBackend:
 
     @property
     def bus_kwargs(self) -> dict[str, Any]:
-        """python-can ``Bus`` kwargs for the host (``receive_own_messages`` off)."""
+        """python-can ``Bus`` kwargs for the host (``receive_own_messages`` off).
+
+        Raises:
+            DriveLoopCrashed: the drives were started and their loop died.
+        """
+        if self.drive_set is not None:
+            self.drive_set.check_alive()
         return {"interface": "virtual", "channel": self.channel, "receive_own_messages": False}
 
     def stop(self) -> None:
@@ -73,9 +79,20 @@ class EmbeddedBackend:
             self.drive_set = None
 
     def _running(self) -> DriveSet:
+        """The running drives.
+
+        Raises:
+            NotRunningError: not started.
+            DriveLoopCrashed: the drive loop thread died (the drives are silent).
+        """
         if self.drive_set is None:
             raise NotRunningError("EmbeddedBackend is not started")
+        self.drive_set.check_alive()
         return self.drive_set
+
+    def check_alive(self) -> None:
+        """Raise ``DriveLoopCrashed`` if the drives' loop died (or NotRunningError)."""
+        self._running()
 
     @property
     def faults(self) -> Faults:

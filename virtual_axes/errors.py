@@ -13,3 +13,7 @@ class ConfigError(VirtualAxesError):
 
 class NotRunningError(VirtualAxesError):
     """An operation needs the drives running (``DriveSet.start`` not called or already stopped)."""
+
+
+class DriveLoopCrashed(VirtualAxesError):
+    """The drive loop thread died: the drives are silent; the hosting process must end."""

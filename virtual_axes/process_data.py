@@ -107,6 +107,9 @@ class ProcessData:
     """RPDO/TPDO, SYNC and EMCY handling; mixed into ``virtual_axes.drive.Drive``."""
 
     def _on_sync(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if len(data) > 1:
+            self._malformed(can_id, data)  # SYNC carries no data or a 1-byte counter
+            return
         if self.nmt_state is NmtState.STOPPED:
             return
         counter = data[0] if len(data) == 1 and 1 <= data[0] <= 240 else None
@@ -148,8 +151,9 @@ class ProcessData:
         pdo = self.rpdos.get(can_id)
         if pdo is None or self.nmt_state is not NmtState.OPERATIONAL:
             return
-        if len(data) < pdo.codec.size:
-            return  # CiA 301: a PDO shorter than its mapping is not processed
+        if len(data) != pdo.codec.size:
+            self._malformed(can_id, data)  # CiA 301: a PDO of the wrong length is not processed
+            return
         values = pdo.codec.unpack_from(data)
         keys = pdo.keys
         store = self.values

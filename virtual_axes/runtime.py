@@ -12,6 +12,11 @@ thread must not turn a heartbeat or a setpoint that came in time into a loss or 
 Frames the process sent itself come back on ``udp_multicast``; the loop drops every received
 frame whose COB-ID one of its drives transmits on (drives never listen to such IDs).
 
+A frame of the wrong length is counted by the drive it was meant for and dropped. If the loop
+thread nevertheless dies (a bug), it records the exception in ``crashed`` and sets
+``crash_event``: the process hosting it must end (``dockctl virtual-axes`` exits 1), and the
+embedded backend raises ``DriveLoopCrashed`` from its next call, never a silent bus.
+
 For tests the loop can also run without a thread (``clock="manual"``): ``step(ticks)`` then
 processes the pending frames and advances exactly ``ticks`` drive ticks.
 """
@@ -29,7 +34,7 @@ from typing import Protocol
 
 import can
 
-from dockctl.virtual_axes.errors import NotRunningError
+from dockctl.virtual_axes.errors import DriveLoopCrashed, NotRunningError
 
 logger = logging.getLogger(__name__)
 
@@ -46,6 +51,7 @@ class Hosted(Protocol):
 
     node_id: int
     routes_changed: bool
+    malformed_frames: int
 
     def routes(self) -> dict[int, Handler]: ...
     def transmit_ids(self) -> set[int]: ...
@@ -60,6 +66,7 @@ class LoopStats:
         drive_ticks: ticks run.
         wakeups: times the loop ran due ticks.
         frames_received, frames_sent, own_frames_dropped: frame counters.
+        frames_malformed: received frames of a wrong length, dropped by the drives.
         send_errors: frames python-can refused to send.
         clock_resyncs: wake-ups so late that the clock jumped instead of catching up.
         lateness_s: lateness of each wake-up's first due tick (last 100 000 wake-ups).
@@ -72,6 +79,7 @@ class LoopStats:
     frames_received: int
     frames_sent: int
     own_frames_dropped: int
+    frames_malformed: int
     send_errors: int
     clock_resyncs: int
     lateness_s: tuple[float, ...]
@@ -121,6 +129,9 @@ class DriveLoop:
         self._lateness: list[float] = []
         self._wall_start = 0.0
         self._running = False
+        #: the exception that ended the loop thread (None while it runs or after a clean stop)
+        self.crashed: BaseException | None = None
+        self.crash_event = threading.Event()
 
     # ------------------------------------------------------------------------ wiring
     def add(self, drive: Hosted) -> None:
@@ -148,7 +159,7 @@ class DriveLoop:
         try:
             self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
             self._frames_sent += 1
-        except can.CanError as err:
+        except (can.CanError, OSError) as err:
             self._send_errors += 1
             logger.warning("send of 0x%03X failed: %s", can_id, err)
 
@@ -288,9 +299,23 @@ class DriveLoop:
                             self._accept(msg)
                             self._drain()
                             self.pending_ticks = 0
-        except Exception:  # the loop must not die silently
-            logger.exception("drive loop crashed")
-            raise
+        except Exception as err:  # the loop must not die silently: its owner must end
+            self.crashed = err
+            logger.critical("drive loop crashed: the drives are silent", exc_info=True)
+            self.crash_event.set()
+
+    def check_alive(self) -> None:
+        """Raise if the loop thread died.
+
+        Raises:
+            DriveLoopCrashed: the loop thread ended with an exception (named in the message).
+        """
+        err = self.crashed
+        if err is not None:
+            raise DriveLoopCrashed(
+                f"the virtual drive loop crashed ({type(err).__name__}: {err}); "
+                "the drives are no longer on the bus"
+            ) from err
 
     def stats(self) -> LoopStats:
         """A snapshot of the loop's counters (CPU time of the loop thread from /proc)."""
@@ -302,6 +327,7 @@ class DriveLoop:
             frames_received=self._frames_received,
             frames_sent=self._frames_sent,
             own_frames_dropped=self._own_dropped,
+            frames_malformed=sum(d.malformed_frames for d in self.drives),
             send_errors=self._send_errors,
             clock_resyncs=self._resyncs,
             lateness_s=tuple(self._lateness),
