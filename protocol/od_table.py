@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from dockctl.protocol import objects as od
 from dockctl.protocol import pdo, timing
+from dockctl.protocol.cia402 import DEFAULT_QUICK_STOP_OPTION
 
 
 class DataType(enum.Enum):
@@ -269,7 +270,13 @@ OBJECTS: tuple[Obj, ...] = (
     var(od.ERROR_CODE, "Error code", U16, "ro", 0, True),
     var(od.CONTROLWORD, "Controlword", U16, "rw", 0, True),
     var(od.STATUSWORD, "Statusword", U16, "ro", 0, True),
-    var(od.QUICK_STOP_OPTION_CODE, "Quick stop option code", I16, "rw", 6),
+    var(
+        od.QUICK_STOP_OPTION_CODE,
+        "Quick stop option code",
+        I16,
+        "rw",
+        DEFAULT_QUICK_STOP_OPTION.value,
+    ),
     var(od.FAULT_REACTION_OPTION_CODE, "Fault reaction option code", I16, "rw", 2),
     var(od.MODES_OF_OPERATION, "Modes of operation", I8, "rw", 0, True),
     var(od.MODES_OF_OPERATION_DISPLAY, "Modes of operation display", I8, "ro", 0, True),

@@ -27,6 +27,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from dockctl.protocol import objects as od
+from dockctl.protocol import timing
 from dockctl.protocol._fields import I32, U16, U32, check_enum, check_int, check_length, enum_from
 from dockctl.protocol.cia402 import OpMode, state_from_statusword
 from dockctl.protocol.cobid import Function, check_node_id, cob_id, parse_cob_id
@@ -117,7 +118,7 @@ TPDO1_FEEDBACK = PdoMapping(
         MappedObject(od.DRIVE_PERIOD_COUNTER, 0, 16),
     ),
     od.TRANSMISSION_TYPE_EVENT_MANUFACTURER,
-    event_timer_ms=4,
+    event_timer_ms=timing.DEFAULT_PERIOD_US // 1000,  # one per interpolation period
 )
 TPDO2_STATUS = PdoMapping(
     Function.TPDO2,
@@ -138,7 +139,7 @@ TPDO3_DIAGNOSTICS = PdoMapping(
         MappedObject(od.FOLLOWING_ERROR_ACTUAL_VALUE, 0, 32),
     ),
     od.TRANSMISSION_TYPE_EVENT_MANUFACTURER,
-    event_timer_ms=4,
+    event_timer_ms=timing.DEFAULT_PERIOD_US // 1000,
     enabled=False,
 )
 TPDO4_UNUSED = PdoMapping(

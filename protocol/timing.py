@@ -17,16 +17,25 @@ SLOT_MODULUS = 1 << 16  # slots travel as u16 on the wire
 #: A received u16 slot is resolved to the full slot nearest the reference, within this window.
 SLOT_WINDOW = SLOT_MODULUS // 2
 
-DEFAULT_PERIOD_US = 4000  # 250 Hz setpoints and feedback
+#: 100 Hz setpoints and feedback. Measured: at 4 ms one process hosting the host and the eight
+#: embedded drives saturated a core; docking moves are slow (<= 20 mm/s), 10 ms is plenty.
+DEFAULT_PERIOD_US = 10_000
 SUPPORTED_PERIODS_US = (2000, 4000, 10000)  # 500, 250, 100 Hz (event timer in whole ms)
-DEFAULT_LOOKAHEAD_S = 0.3
-DEFAULT_BUFFER_SIZE = 512  # 0x60C4:01 maximum buffer size, setpoints
+#: The host keeps this much motion buffered in every drive (e-stop never waits for it).
+DEFAULT_LOOKAHEAD_S = 1.0
+#: Slack above the lookahead the buffer must have (the host may be up to this far ahead).
+LOOKAHEAD_MARGIN_S = 0.25
+#: 0x60C4:01 maximum buffer size, setpoints: 5.12 s at 10 ms, 2.05 s at 4 ms, 1.02 s at 2 ms
+#: (so a 1 s lookahead plus margin fits at 10 and 4 ms; at 2 ms keep the lookahead <= 0.75 s).
+DEFAULT_BUFFER_SIZE = 512
 DEFAULT_SYNC_CYCLE_US = 100_000  # 0x1006: SYNC every 100 ms during a stream (clock alignment)
 SYNC_COUNTER_OVERFLOW = 240  # 0x1019: SYNC counter runs 1..240
 DRIVE_TICK_US = 1000  # minimum drive tick: 1 kHz
 
 HOST_HEARTBEAT_PERIOD_MS = 50  # host producer heartbeat (node 0x7F)
-HOST_HEARTBEAT_TIMEOUT_MS = 150  # 0x1016:01 time on every drive: three host periods
+#: 0x1016:01 time the host writes to every drive (and the drives' power-up value): five host
+#: periods, so one late host heartbeat under load does not stop the machine.
+HOST_HEARTBEAT_TIMEOUT_MS = 250
 DRIVE_HEARTBEAT_PERIOD_MS = 100  # 0x1017 default on every drive
 
 
@@ -50,14 +59,15 @@ class InterpolationPeriod:
 
     @classmethod
     def from_period_us(cls, period_us: int) -> InterpolationPeriod:
-        """The 0x60C2 encoding of ``period_us`` (whole ms where possible).
+        """The 0x60C2 encoding of ``period_us`` with the largest exponent that gives a whole
+        mantissa (10 ms = 1 × 10^-2 s, 4 ms = 4 × 10^-3 s).
 
         Raises:
             EncodeError: the period is not representable (1..255 × 10^n µs).
         """
         if period_us <= 0:
             raise EncodeError(f"period {period_us} µs must be > 0")
-        for index in (-3, -4, -5, -6):
+        for index in (-1, -2, -3, -4, -5, -6):  # the smallest mantissa: 10 ms = 1 × 10^-2 s
             scale = 10 ** (index + 6)
             if period_us % scale == 0 and 1 <= period_us // scale <= 255:
                 return cls(period_us // scale, index)

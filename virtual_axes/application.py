@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dockctl.protocol import objects as od
 from dockctl.protocol.cia402 import (
+    CW_ENABLE_VOLTAGE,
+    CW_FAULT_RESET,
     CW_HALT,
     CW_NEW_SETPOINT,
     STATE_STATUSWORD_BITS,
@@ -23,6 +25,7 @@ from dockctl.protocol.cia402 import (
     SW_SETPOINT_ACKNOWLEDGE,
     SW_TARGET_REACHED,
     SW_VOLTAGE_ENABLED,
+    DEFAULT_QUICK_STOP_OPTION,
     AbortConnectionOption,
     HomingMethod,
     OpMode,
@@ -176,10 +179,17 @@ class Cia402Application(OperatingModes):
     def _on_controlword(self, controlword: int) -> None:
         previous = self.previous_controlword
         self.previous_controlword = controlword
-        qs_option = _int(self.values, (od.QUICK_STOP_OPTION_CODE, 0), 6)
+        qs_option = _int(self.values, (od.QUICK_STOP_OPTION_CODE, 0), DEFAULT_QUICK_STOP_OPTION.value)
+        was_disabled = self.sm.state is State.SWITCH_ON_DISABLED
         number = self.sm.on_controlword(controlword, qs_option)
         if number is not None:
             self._on_transition(number)
+        if was_disabled and self.error_code in _ABORT_CODES:
+            # docs/protocol.md §11: in SWITCH ON DISABLED the host's disable voltage (bit 1 = 0),
+            # fault reset (bit 7 rising) or shutdown (transition 2) clears a latched e-stop
+            reset = controlword & CW_FAULT_RESET and not previous & CW_FAULT_RESET
+            if not controlword & CW_ENABLE_VOLTAGE or reset or number == 2:
+                self._clear_abort_condition()
         rising = controlword & CW_NEW_SETPOINT and not previous & CW_NEW_SETPOINT
         falling = previous & CW_NEW_SETPOINT and not controlword & CW_NEW_SETPOINT
         enabled = self.sm.state is State.OPERATION_ENABLED
@@ -285,7 +295,7 @@ class Cia402Application(OperatingModes):
     def _tick_stop(self, state: State) -> None:
         """QUICK STOP ACTIVE (0x605A) or FAULT REACTION ACTIVE (0x605E) ramps."""
         if state is State.QUICK_STOP_ACTIVE:
-            option = _int(self.values, (od.QUICK_STOP_OPTION_CODE, 0), 6)
+            option = _int(self.values, (od.QUICK_STOP_OPTION_CODE, 0), DEFAULT_QUICK_STOP_OPTION.value)
             if option in (1, 5):
                 decel = float(max(1, _int(self.values, (od.PROFILE_DECELERATION, 0))))
             else:
@@ -304,7 +314,7 @@ class Cia402Application(OperatingModes):
             return
         if state is State.QUICK_STOP_ACTIVE:
             if self.sm.quick_stop_done(option) is not None:
-                self._on_transition(12)
+                self._stop_modes()  # automatic 12 (0x605A = 2): a latched e-stop stays latched
         else:
             self.sm.fault_reaction_done()  # transition 14
 

@@ -25,7 +25,7 @@ from dockctl.virtual_axes.drive_set import DriveSet
 
 NODE = 1
 IP = p.OpMode.INTERPOLATED_POSITION
-TICKS_PER_SLOT = 4  # 1 kHz drive tick, 4 ms period (defaults)
+TICKS_PER_SLOT = 10  # 1 kHz drive tick, 10 ms period (defaults)
 
 
 @dataclass
@@ -98,6 +98,13 @@ def enable(wire: Wire, mode: p.OpMode = IP) -> None:
     for command in (p.Command.SHUTDOWN, p.Command.SWITCH_ON, p.Command.ENABLE_OPERATION):
         control(wire, command.value, mode)
     assert p.state_from_statusword(wire.last_statusword()) is p.State.OPERATION_ENABLED
+    wire.step(TICKS_PER_SLOT)  # one TPDO1 period: the feedback of the enabled drive
+
+
+def hold_after_stop(wire: Wire, node: int = NODE) -> None:
+    """0x605A = 6: quick stop (and e-stop) end in QUICK STOP ACTIVE, holding (the host writes
+    this for the lifts; the power-up default 2 ends in SWITCH ON DISABLED)."""
+    wire.write(od.QUICK_STOP_OPTION_CODE, 0, 6, 2, node=node)
 
 
 def position(wire: Wire) -> int:
@@ -143,8 +150,8 @@ def stream(
     node: BaseNode402,
     network: canopen.Network,
     plan: list[int],
-    period_s: float = 0.004,
-    lookahead: int = 75,
+    period_s: float = 0.010,
+    lookahead: int = 100,
 ) -> dict[int, int]:
     """Stream ``plan`` (counts, one per slot, END on the last) through the stock RPDO2 map of a
     node enabled in mode 7: pre-fill, arm, start SYNC, keep ``lookahead`` slots ahead, wait for

@@ -128,7 +128,7 @@ def test_stock_master_across_processes(udp_network: canopen.Network) -> None:
     _wait(lambda: node.statusword & cia402.SW_TARGET_REACHED, 3.0, "target reached")
     assert node.tpdo[1].wait_for_reception(timeout=0.5) is not None
     assert abs(node.tpdo[1][od.POSITION_ACTUAL_VALUE].raw - 2000) <= 10
-    # an interpolated stream of J1: +1 mm cosine over 100 slots of 4 ms
+    # an interpolated stream of J1: +1 mm cosine over 100 slots of 10 ms
     node.op_mode = "INTERPOLATED POSITION"
     assert node.tpdo[1].wait_for_reception(timeout=0.5) is not None
     here = node.tpdo[1][od.POSITION_ACTUAL_VALUE].raw
@@ -137,7 +137,8 @@ def test_stock_master_across_processes(udp_network: canopen.Network) -> None:
     node.controlword = 0x000F
     assert len(fed_back) >= 90, f"{len(fed_back)} of 100 slots fed back across processes"
     assert max(abs(pos - plan[c]) for c, pos in fed_back.items()) < 100
-    # quick stop and back (transitions 11 and 16)
+    # quick stop and back (transitions 11 and 16, which need 0x605A = 6, as the host writes)
+    node.sdo[od.QUICK_STOP_OPTION_CODE].raw = p.cia402.QuickStopOption.RAMP_THEN_STAY.value
     node.state = "QUICK STOP ACTIVE"
     node.state = "OPERATION ENABLED"
     # underrun: five slots, then nothing -> EMCY 0xFF01, FAULT; fault reset

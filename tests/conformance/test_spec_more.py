@@ -3,7 +3,16 @@ homing clears the homed bit until done, a jump at stream start, SYNC without cou
 
 from __future__ import annotations
 
-from spec_wire import NODE, Wire, control, emcys, enable, position
+from spec_wire import (
+    NODE,
+    TICKS_PER_SLOT,
+    Wire,
+    control,
+    emcys,
+    enable,
+    hold_after_stop,
+    position,
+)
 
 from dockctl import protocol as p
 from dockctl.protocol import cia402
@@ -11,6 +20,7 @@ from dockctl.protocol import objects as od
 
 
 def test_nmt_stop_is_an_abort_connection_event(wire: Wire) -> None:
+    hold_after_stop(wire)
     enable(wire)
     wire.send(p.NmtCommand(p.NmtCommandSpecifier.STOP, NODE))
     wire.step(150)
@@ -89,7 +99,7 @@ def test_sync_without_counter_starts_a_stream(wire: Wire) -> None:
         wire.send(p.SetpointPdo(NODE, here, slot, flags))
     control(wire, 0x001F)
     wire.send(p.Sync(None))  # python-canopen's SyncProducer sends no counter by default
-    wire.step(60)
+    wire.step(12 * TICKS_PER_SLOT)
     assert not wire.of(p.Emcy)
     assert wire.last_statusword() & cia402.SW_TARGET_REACHED
     assert not wire.last_statusword() & cia402.SW_IP_MODE_ACTIVE

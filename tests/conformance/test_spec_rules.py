@@ -7,7 +7,7 @@ import itertools
 import struct
 
 import can
-from spec_wire import NODE, Wire, control, emcys, enable, position
+from spec_wire import NODE, Wire, control, emcys, enable, hold_after_stop, position
 
 from dockctl import protocol as p
 from dockctl.protocol import cia402
@@ -37,9 +37,9 @@ def test_enable_statuswords_and_tpdo1_cadence(wire: Wire) -> None:
     ]
     assert wire.last_statusword() & cia402.SW_REMOTE
     mark = wire.ticks
-    wire.step(40)
+    wire.step(100)
     feedback = wire.of(p.FeedbackPdo, since=mark)
-    assert 9 <= len(feedback) <= 11  # every 4 ms
+    assert 9 <= len(feedback) <= 11  # every 10 ms (0x1800:05 = 0x60C2 by default)
     counters = [m.period_counter for m in feedback]
     assert all(b - a == 1 for a, b in itertools.pairwise(counters))
 
@@ -56,6 +56,7 @@ def test_heartbeat_period(wire: Wire) -> None:
 
 # --------------------------------------------------------------------------- e-stop, heartbeat
 def test_estop_frame(wire: Wire) -> None:
+    hold_after_stop(wire)
     enable(wire)
     wire.send(p.ESTOP)
     frames = wire.step(1)
@@ -78,6 +79,7 @@ def test_estop_frame(wire: Wire) -> None:
 
 def test_estop_also_stops_a_drive_enabled_in_pre_operational(wire: Wire) -> None:
     """§3: the abort-connection reaction happens whatever the NMT state was."""
+    hold_after_stop(wire)
     for command in (p.Command.SHUTDOWN, p.Command.SWITCH_ON, p.Command.ENABLE_OPERATION):
         wire.write(od.CONTROLWORD, 0, command.value, 2)
     assert p.state_from_statusword(wire.read(od.STATUSWORD)) is p.State.OPERATION_ENABLED
@@ -87,16 +89,17 @@ def test_estop_also_stops_a_drive_enabled_in_pre_operational(wire: Wire) -> None
 
 
 def test_host_heartbeat_loss(wire: Wire) -> None:
+    hold_after_stop(wire)
     enable(wire)
     wire.send(p.Heartbeat(p.HOST_NODE_ID, p.NmtState.OPERATIONAL))
-    wire.step(140)
+    wire.step(240)
     assert not emcys(wire, p.EmcyCode.HOST_HEARTBEAT_LOST)
-    wire.step(20)  # 0x1016:01 = 150 ms after the last host heartbeat
+    wire.step(20)  # 0x1016:01 = 250 ms after the last host heartbeat
     lost = emcys(wire, p.EmcyCode.HOST_HEARTBEAT_LOST)
     assert len(lost) == 1
     assert p.state_from_statusword(lost[0].statusword) is p.State.QUICK_STOP_ACTIVE
-    wire.step(10)
-    assert wire.of(p.FeedbackPdo, since=wire.ticks - 8)  # still OPERATIONAL: PDOs flow
+    wire.step(20)
+    assert wire.of(p.FeedbackPdo, since=wire.ticks - 15)  # still OPERATIONAL: PDOs flow
 
 
 def test_no_heartbeat_monitoring_before_the_first_host_heartbeat(wire: Wire) -> None:
@@ -162,6 +165,7 @@ def test_pp_target_outside_software_limits_faults(wire: Wire) -> None:
 
 
 def test_quick_stop_by_controlword(wire: Wire) -> None:
+    wire.write(od.QUICK_STOP_OPTION_CODE, 0, 6, 2)  # what the host writes for a held axis
     enable(wire)
     control(wire, p.Command.QUICK_STOP.value)
     assert p.state_from_statusword(wire.last_statusword()) is p.State.QUICK_STOP_ACTIVE

@@ -166,6 +166,7 @@ def test_quick_stop_and_resume(node: BaseNode402, drives) -> None:
     node.sdo[od.PROFILE_VELOCITY].raw = 10000
     node.sdo[od.PROFILE_ACCELERATION].raw = 100000
     node.sdo[od.QUICK_STOP_DECELERATION].raw = 200000
+    node.sdo[od.QUICK_STOP_OPTION_CODE].raw = 6  # stay in QUICK STOP ACTIVE (host: the lifts)
     node.sdo[od.TARGET_POSITION].raw = start + 30000
     node.controlword = 0x001F
     time.sleep(0.2)
@@ -208,9 +209,13 @@ def test_underrun_fault_and_reset(node: BaseNode402, network: canopen.Network) -
 
 
 def test_network_estop_all_eight(network: canopen.Network, drives) -> None:
-    """000#8000 stops all eight enabled drives; each reports QUICK STOP ACTIVE by EMCY 0x9000."""
+    """000#8000 stops all eight enabled drives; each reports QUICK STOP ACTIVE by EMCY 0x9000;
+    the lifts (0x605A = 6, as the host writes) stay there, the others (default 2) end in
+    SWITCH ON DISABLED."""
     nodes = [make_node(network, n) for n in range(1, 9)]
     for node in nodes:
+        if node.id in (3, 7):
+            node.sdo[od.QUICK_STOP_OPTION_CODE].raw = 6
         start_and_enable(node)
     seen: dict[int, tuple[float, bytes]] = {}
     lock = threading.Lock()
@@ -233,4 +238,11 @@ def test_network_estop_all_eight(network: canopen.Network, drives) -> None:
     for node in nodes:
         node.nmt.wait_for_heartbeat(timeout=1.0)
         assert node.nmt.state == "PRE-OPERATIONAL"
-        assert p.state_from_statusword(node.sdo[od.STATUSWORD].raw) is p.State.QUICK_STOP_ACTIVE
+        held = p.State.QUICK_STOP_ACTIVE if node.id in (3, 7) else p.State.SWITCH_ON_DISABLED
+        wait_for(
+            lambda node=node, held=held: p.state_from_statusword(node.sdo[od.STATUSWORD].raw)
+            is held,
+            1.0,
+            f"node {node.id} {held.value}",
+        )
+        assert node.sdo[od.ERROR_CODE].raw == p.EmcyCode.NETWORK_ESTOP.value  # latched

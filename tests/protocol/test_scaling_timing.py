@@ -104,9 +104,17 @@ def test_interpolation_period() -> None:
 
 
 def test_lookahead_slots() -> None:
-    assert timing.slots_for(timing.DEFAULT_LOOKAHEAD_S, 4000) == 75
+    assert timing.DEFAULT_PERIOD_US == 10_000 and timing.DEFAULT_LOOKAHEAD_S == 1.0
+    assert timing.slots_for(timing.DEFAULT_LOOKAHEAD_S, timing.DEFAULT_PERIOD_US) == 100
     assert timing.slots_for(0.3, 2000) == 150
-    assert timing.slots_for(0.3, 4000) * 4000 <= timing.DEFAULT_BUFFER_SIZE * 4000
+    assert timing.slots_for(1.0, 4000) == 250
+
+
+@pytest.mark.parametrize("period_us", [4000, 10_000])
+def test_the_buffer_holds_the_default_lookahead_and_margin(period_us: int) -> None:
+    """0x60C4:01/02 default: a 1 s lookahead plus the margin fits at 10 ms and at 4 ms."""
+    needed = timing.DEFAULT_LOOKAHEAD_S + timing.LOOKAHEAD_MARGIN_S
+    assert timing.slots_for(needed, period_us) <= timing.DEFAULT_BUFFER_SIZE
 
 
 def test_sync_counter() -> None:
@@ -119,4 +127,4 @@ def test_sync_counter() -> None:
 
 
 def test_heartbeat_budget() -> None:
-    assert timing.HOST_HEARTBEAT_TIMEOUT_MS == 3 * timing.HOST_HEARTBEAT_PERIOD_MS
+    assert timing.HOST_HEARTBEAT_TIMEOUT_MS == 250 == 5 * timing.HOST_HEARTBEAT_PERIOD_MS
