@@ -88,7 +88,7 @@ class HomingFailure(enum.Enum):
     TIMEOUT = 1  # homing did not complete within the drive's stroke-based timeout
     SWITCH_NOT_FOUND = 2  # reached a limit switch (or the stroke end) without the home switch
     UNSUPPORTED_METHOD = 3  # 0x6098 holds a method this drive does not implement
-    HALTED = 4  # controlword halt (bit 8) interrupted the homing
+    HALTED = 4  # reserved: not sent (a halt interrupts homing like bit 4 falling, no EMCY)
 
 
 class LimitSwitch(enum.Enum):

@@ -136,6 +136,7 @@ FI_ENCODER_GLITCH_COUNTS = 5  # INTEGER32 write: one jump of the feedback by thi
 FI_LIMIT_SWITCH_TRIP = 6  # UNSIGNED8 bit0 negative, bit1 positive switch forced active
 FI_MUTE = 7  # UNSIGNED8 1: stop answering anything (restored only by the Python API)
 FI_CRASH = 8  # UNSIGNED8 1: the simulator's drive loop crashes (its process must end)
+HOMING_TIMEOUT = 0x2040  # UNSIGNED32 ms: homing error 0xFF20 (detail 1) after this; 0 = derived
 AXIS_PHYSICS = 0x2030  # RECORD: the simulated mechanics (virtual drives), counts
 AP_NEGATIVE_LIMIT_SWITCH_COUNTS = 1  # INTEGER32 switch active at or below
 AP_POSITIVE_LIMIT_SWITCH_COUNTS = 2  # INTEGER32 switch active at or above

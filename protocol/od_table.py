@@ -265,6 +265,7 @@ OBJECTS: tuple[Obj, ...] = (
         (od.AP_FEEDBACK_QUANTUM_COUNTS, e("Feedback quantum", U32, "rw", 10, unit="counts")),
         (od.AP_AXIS_KIND, e("Axis kind", U8, "rw", 0)),
     ),
+    var(od.HOMING_TIMEOUT, "Homing timeout", U32, "rw", 0, unit="ms"),
     # --- CiA 402 -------------------------------------------------------------------------
     var(od.ABORT_CONNECTION_OPTION_CODE, "Abort connection option code", I16, "rw", 3),
     var(od.ERROR_CODE, "Error code", U16, "ro", 0, True),

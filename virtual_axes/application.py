@@ -74,6 +74,7 @@ class Cia402Application(OperatingModes):
         self.pp_arrived = True
         self.pp_window_ticks = 0
         self.homing: HomingProcedure | None = None
+        self.homing_start_pending = False  # bit 4 rose: the procedure starts next tick
         self.homing_error = False
         self.homing_attained = False
         self.error_code = EmcyCode.NO_ERROR
@@ -127,9 +128,8 @@ class Cia402Application(OperatingModes):
                 word |= SW_HOMING_ATTAINED
             if self.homing_error:
                 word |= SW_HOMING_ERROR
-            running = self.homing is not None and self.homing.phase not in (
-                Phase.ATTAINED,
-                Phase.ERROR,
+            running = self.homing_start_pending or (
+                self.homing is not None and self.homing.phase not in (Phase.ATTAINED, Phase.ERROR)
             )
             if not running and self.demand_velocity == 0.0:
                 word |= SW_TARGET_REACHED
@@ -167,6 +167,7 @@ class Cia402Application(OperatingModes):
         if mode is self.mode:
             return True
         self.homing = None  # a mode change stops homing and pp; the ip buffer is cleared
+        self.homing_start_pending = False
         self.ip.disable()
         self.mode = mode
         self.pp_target = None
@@ -202,12 +203,13 @@ class Cia402Application(OperatingModes):
         elif mode is OpMode.HOMING:
             if rising and enabled:
                 self._start_homing()
-            elif (
-                falling
-                and self.homing is not None
+            elif falling and (
+                self.homing_start_pending
+                or self.homing is not None
                 and self.homing.phase not in (Phase.ATTAINED, Phase.ERROR)
             ):
                 self.homing = None  # interrupted: decelerate, status 0,0,1
+                self.homing_start_pending = False
         elif mode is OpMode.INTERPOLATED_POSITION:
             if rising and enabled:
                 self.ip.arm()
@@ -239,6 +241,7 @@ class Cia402Application(OperatingModes):
 
     def _stop_modes(self) -> None:
         self.homing = None
+        self.homing_start_pending = False
         self.ip.disable()
         self.pp_target = None
         self.pp_pending = None

@@ -98,12 +98,22 @@ class OperatingModes:
 
     # ----------------------------------------------------------------- homing
     def _start_homing(self) -> None:
-        method = _HOMING_METHODS.get(_int(self.values, (od.HOMING_METHOD, 0)))
+        """Bit 4 rising in mode 6: whatever a previous homing left, this frame's statusword
+        says "homing in progress" (bits 13, 12, 10 = 0, homed bit 15 = 0); the procedure
+        starts in the next drive tick, so even an instant method (35/37) or an immediate
+        homing error is reported only after that acknowledgement (docs/protocol.md §8)."""
         if self.error_code is EmcyCode.HOMING_FAILED:
             self._clear_error()
+        self.homing = None
         self.homing_attained = False
         self.homing_error = False
         self.homed = False
+        self.homing_start_pending = True
+
+    def _begin_homing(self) -> None:
+        """The first homing tick: check the method and parameters, start the procedure."""
+        self.homing_start_pending = False
+        method = _HOMING_METHODS.get(_int(self.values, (od.HOMING_METHOD, 0)))
         search = _int(self.values, (od.HOMING_SPEEDS, od.HOMING_SPEED_SEARCH_SWITCH))
         latch = _int(self.values, (od.HOMING_SPEEDS, od.HOMING_SPEED_SEARCH_ZERO))
         accel = _int(self.values, (od.HOMING_ACCELERATION, 0))
@@ -115,9 +125,14 @@ class OperatingModes:
         self.homing = HomingProcedure(method, float(search), float(latch), float(accel), signal_now)
         p = self.physics
         stroke = (p.pos_stop_au - p.neg_stop_au) * p.counts_per_au
-        self._homing_deadline = self.drive_ticks + int(
-            (3 * stroke / search + 4 * stroke / latch / 100 + 8 * search / accel + 2) * self.tick_hz
-        )
+        timeout_ms = _int(self.values, (od.HOMING_TIMEOUT, 0))
+        if timeout_ms:
+            self._homing_deadline = self.drive_ticks + round(timeout_ms * 1000 / self.tick_us)
+        else:  # 0x2040 = 0: three strokes at the search speed plus the slow latch (§8)
+            self._homing_deadline = self.drive_ticks + int(
+                (3 * stroke / search + 4 * stroke / latch / 100 + 8 * search / accel + 2)
+                * self.tick_hz
+            )
         if self.homing.phase is Phase.ATTAINED:
             self._homing_done(self.position_actual)
 
@@ -150,6 +165,8 @@ class OperatingModes:
         self.homing_attained = True
 
     def _tick_homing(self) -> None:
+        if self.homing_start_pending:
+            self._begin_homing()
         procedure = self.homing
         accel = float(max(1, _int(self.values, (od.HOMING_ACCELERATION, 0))))
         if procedure is None:  # interrupted or not started: stand still
@@ -161,8 +178,7 @@ class OperatingModes:
             Phase.ATTAINED,
             Phase.ERROR,
         ):
-            self.homing = None
-            self._emcy(EmcyCode.HOMING_FAILED, HomingFailure.HALTED.value)
+            self.homing = None  # interrupted, as bit 4 falling: no EMCY, 0,0,1 at standstill
             return
         p = self.physics
         signal = self._signal(procedure.signal)
