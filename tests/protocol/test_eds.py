@@ -169,3 +169,22 @@ def test_python_canopen_exports_and_reimports_it(dictionary, tmp_path: Path) -> 
     again = canopen.import_od(str(out), 5)
     assert [o.index for o in again.values()] == [o.index for o in dictionary.values()]
     assert again[0x1A00][1].default == dictionary[0x1A00][1].default
+
+
+def test_cia306_layout_strict_configparser_and_comments_section() -> None:
+    """CiA 306: the file starts with [FileInfo] (no comment lines glued onto it); the file's
+    comments sit in [Comments] with Lines=N; configparser in strict mode parses it (no
+    duplicate sections or keys) and python-canopen loads it."""
+    import configparser
+
+    text = EDS_PATH.read_text(encoding="utf-8")
+    assert text.startswith("[FileInfo]\n")
+    parser = configparser.ConfigParser(strict=True, interpolation=None)
+    parser.optionxform = str  # keep the case of the keys
+    parser.read_string(text)
+    comments = parser["Comments"]
+    lines = int(comments["Lines"])
+    assert lines >= 1 and all(f"Line{n}" in comments for n in range(1, lines + 1))
+    assert set(comments) == {"Lines", *(f"Line{n}" for n in range(1, lines + 1))}
+    assert parser["FileInfo"]["FileName"] == "kyct_drive.eds"
+    assert canopen.import_od(str(EDS_PATH), 1)[0x1018][2].default == 125
