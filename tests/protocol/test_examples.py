@@ -79,7 +79,7 @@ EXPECTED: list[tuple[str, p.Message]] = [
             1,
             p.EmcyCode.HOMING_FAILED,
             0xA1,
-            sw(S.OPERATION_ENABLED, c.SW_HOMING_ERROR | c.SW_TARGET_REACHED),
+            sw(S.OPERATION_ENABLED, c.SW_HOMING_ERROR),  # sent while still moving: no bit 10
             0,
             p.emcy.HomingFailure.SWITCH_NOT_FOUND.value,
         ),
@@ -123,5 +123,5 @@ def test_example_states_are_what_the_comments_say() -> None:
     feedback = by_frame[(0x181, bytes.fromhex("3430000037920201"))]
     assert p.state_from_statusword(feedback.statusword) is S.OPERATION_ENABLED
     assert feedback.statusword & c.SW_HOMED and feedback.statusword & c.SW_IP_MODE_ACTIVE
-    error = by_frame[(0x081, bytes.fromhex("20FFA13726000002"))]
-    assert p.homing_status(error.statusword) is p.HomingStatus.ERROR_STANDSTILL
+    error = by_frame[(0x081, bytes.fromhex("20FFA13722000002"))]
+    assert p.homing_status(error.statusword) is p.HomingStatus.ERROR_MOVING
