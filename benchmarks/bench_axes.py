@@ -18,7 +18,7 @@ for ``--duration-s`` and the END setpoint, with SYNC every 100 ms and the host h
 - ``motion_lag_ms``: how far the measured position trails the setpoints in time (the motor's
   following lag plus sensor quantisation), from the cruise parts of the sine;
 - ``max_tracking_error_counts``: largest |feedback − setpoint| of the same slot;
-- ``host_heartbeat_max_gap_ms``: the master's own worst gap between heartbeats (over 150 ms the
+- ``host_heartbeat_max_gap_ms``: the master's own worst gap between heartbeats (over 250 ms the
   drives rightly stop on host heartbeat loss, EMCY 0x8130);
 - ``estop_latency_p50_ms`` / ``max``: from sending the e-stop frame ``000#8000`` to the
   eighth EMCY 0x9000 (all eight drives enabled), ten times after the stream.
@@ -54,14 +54,15 @@ from dockctl.protocol.emcy import EmcyCode
 from dockctl.protocol.frames import NmtCommand, NmtCommandSpecifier, Sync
 from dockctl.protocol.pdo import ControlPdo, SetpointFlags, SetpointPdo
 from dockctl.protocol.sdo import SdoRequest, SdoRequestKind
-from dockctl.protocol.timing import InterpolationPeriod
+from dockctl.protocol.joints import JOINTS
+from dockctl.protocol.timing import DEFAULT_LOOKAHEAD_S, InterpolationPeriod
 from dockctl.virtual_axes.drive_set import (
     LOCAL_UDP_GROUP,
     DriveSet,
     enlarge_receive_buffer,
 )
 
-NODES = tuple(range(1, 9))
+NODES = tuple(j.node_id for j in JOINTS)
 _FB = struct.Struct("<iHH")
 MASTER_IDS = {0x000, 0x080, 0x77F} | {b + n for b in (0x200, 0x300, 0x400, 0x600) for n in NODES}
 
@@ -120,12 +121,18 @@ class Master:
         self._rx.join(2.0)
 
 
-def stream(master: Master, rate_hz: int, duration_s: float, lookahead_s: float = 0.3) -> dict:
-    """Configure, enable, stream and evaluate one run."""
+def stream(
+    master: Master, rate_hz: int, duration_s: float, lookahead_s: float = DEFAULT_LOOKAHEAD_S
+) -> dict:
+    """Configure (as the host does: the joint's scaling, then the stream period), enable,
+    stream and evaluate one run."""
     period_us = round(1e6 / rate_hz)
     ip = InterpolationPeriod.from_period_us(period_us)
     master.send_message(NmtCommand(NmtCommandSpecifier.ENTER_PRE_OPERATIONAL, 0))
     time.sleep(0.05)
+    for j in JOINTS:  # the drives power up with the EDS scaling: the host writes each joint's
+        for (index, sub), value in j.scaling.objects().items():
+            master.sdo_write(j.node_id, index, sub, struct.pack("<I", value))
     for node in NODES:
         master.sdo_write(
             node, od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS, bytes([ip.units])
@@ -156,7 +163,9 @@ def stream(master: Master, rate_hz: int, duration_s: float, lookahead_s: float =
     period_s = period_us / 1e6
     count = int(duration_s / period_s)
     lookahead = math.ceil(lookahead_s / period_s)
-    amplitude = {n: (2500 if n in (4, 8) else 5000) for n in NODES}  # 1° / 5 mm
+    # 5 mm on a linear joint, 1° on a rotary one, in the joint's configured counts
+    amplitude = {j.node_id: round((1.0 if j.unit == "deg" else 5.0) * j.scaling.counts_per_unit)
+                 for j in JOINTS}
 
     def plan(node: int, k: int) -> int:
         t = min(k, count) * period_s
@@ -364,7 +373,7 @@ def main() -> int:
     parser.add_argument("--modes", default="inproc,xproc")
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
-    sys.setswitchinterval(0.0005)  # NOTES.md: the master's threads must not wait 5 ms for the GIL
+    sys.setswitchinterval(0.0005)  # the master's threads must not wait 5 ms for the GIL
     results = []
     print(f"uptime: {os.getloadavg()}", flush=True)
     for mode in args.modes.split(","):
