@@ -18,7 +18,9 @@ from dockctl.protocol.pdo import ControlPdo, SetpointFlags, SetpointPdo
 from dockctl.virtual_axes.drive_set import DriveSet
 
 NODES = (1, 4)  # a linear and a rotary joint
-SLOTS = 250  # 1 s at 250 Hz
+SLOTS = 100  # 1 s at 100 Hz (0x60C2 default 10 ms)
+TICKS_PER_SLOT = 10
+PERIOD_S = 0.010
 
 
 def plan(start: int, node: int, k: int) -> int:
@@ -40,11 +42,11 @@ def manual_run(channel: str) -> tuple[list[tuple[int, bytes]], dict[str, float]]
         rig.take()
         rig.send_message(Sync(1))
         for k in range(20, SLOTS + 1):
-            rig.step(4)
+            rig.step(TICKS_PER_SLOT)
             for n in NODES:
                 flags = SetpointFlags.END if k == SLOTS else SetpointFlags.NONE
                 rig.send_message(SetpointPdo(n, plan(start[n], n, k), k, flags))
-        rig.step(50)
+        rig.step(20 * TICKS_PER_SLOT)
         frames = [f for f in rig.take() if f[0] in (0x181, 0x184)]
         return frames, rig.drives.true_positions()
     finally:
@@ -82,7 +84,7 @@ def threaded_run(jitter_s: float, seed: int) -> dict[int, dict[int, int]]:
                 msg = bus.recv(0.05)
                 if msg is not None and msg.arbitration_id in (0x181, 0x184):
                     start[msg.arbitration_id & 0x7F] = struct.unpack_from("<i", msg.data)[0]
-            lookahead = 100
+            lookahead = 40  # 0.4 s
             for k in range(lookahead):
                 for n in NODES:
                     send(SetpointPdo(n, plan(start[n], n, k), k))
@@ -95,7 +97,7 @@ def threaded_run(jitter_s: float, seed: int) -> dict[int, dict[int, int]]:
             t0 = time.monotonic()
             feedback: dict[int, dict[int, int]] = {n: {} for n in NODES}
             for k in range(lookahead, SLOTS + 1):
-                due = t0 + (k - lookahead) * 0.004 + rng.uniform(0.0, jitter_s)
+                due = t0 + (k - lookahead) * PERIOD_S + rng.uniform(0.0, jitter_s)
                 while (now := time.monotonic()) < due:
                     msg = bus.recv(max(0.0, due - now))
                     if msg is not None and msg.arbitration_id in (0x181, 0x184):
@@ -106,7 +108,7 @@ def threaded_run(jitter_s: float, seed: int) -> dict[int, dict[int, int]]:
                 for n in NODES:
                     flags = SetpointFlags.END if k == SLOTS else SetpointFlags.NONE
                     send(SetpointPdo(n, plan(start[n], n, k), k, flags))
-            end = time.monotonic() + 0.4
+            end = time.monotonic() + 0.4 + lookahead * PERIOD_S
             while (now := time.monotonic()) < end:
                 msg = bus.recv(end - now)
                 if msg is not None and msg.arbitration_id in (0x181, 0x184):

@@ -17,6 +17,13 @@ from dockctl.protocol.frames import Emcy, Heartbeat, NmtCommandSpecifier, NmtSta
 from dockctl.protocol.pdo import FeedbackPdo, SetpointFlags, SetpointPdo, StatusPdo
 
 NODE = 1
+TICKS_PER_SLOT = 10  # 1 kHz drive tick, 0x60C2 default 10 ms
+
+
+def hold_after_stop(rig, *nodes: int) -> None:
+    """0x605A = 6 (what the host writes for the lifts): quick stop ends in QUICK STOP ACTIVE."""
+    for node in nodes:
+        rig.sdo_write(node, od.QUICK_STOP_OPTION_CODE, 0, 6, size=2, signed=True)
 
 
 def emcys(rig, node: int = NODE) -> list[Emcy]:
@@ -36,7 +43,7 @@ def stream(rig, positions: list[int], lookahead: int = 20, node: int = NODE) -> 
     rig.control(node, 0x1F, OpMode.INTERPOLATED_POSITION)
     rig.send_message(Sync(1))
     for k in range(lookahead, last + 1):
-        rig.step(4)
+        rig.step(TICKS_PER_SLOT)
         send(k)
 
 
@@ -60,7 +67,7 @@ def test_interpolated_stream_moves_exactly_as_planned(rig) -> None:
     true_start = rig.drives.true_position(NODE)
     rig.take()
     stream(rig, positions)
-    rig.step(100)
+    rig.step(20 * TICKS_PER_SLOT + 100)  # the 20 slots of lookahead, then standstill
     drive = rig.drives.drive(NODE)
     assert drive.error_code is EmcyCode.NO_ERROR
     assert rig.drives.true_position(NODE) - true_start == pytest.approx(8.0, abs=0.002)
@@ -78,13 +85,13 @@ def test_interpolated_stream_moves_exactly_as_planned(rig) -> None:
 def test_underrun_decelerates_faults_and_never_makes_the_late_move(rig) -> None:
     rig.enable(NODE, OpMode.INTERPOLATED_POSITION)
     start = rig.drives.drive(NODE).position_actual
-    positions = [start + 40 * k for k in range(30)]  # 10 mm/s
+    positions = [start + 100 * k for k in range(30)]  # 10 mm/s
     for k in range(30):
         rig.send_message(SetpointPdo(NODE, positions[k], k))
     rig.control(NODE, 0x1F, OpMode.INTERPOLATED_POSITION)
     rig.take()
     rig.send_message(Sync(1))
-    rig.step(29 * 4 + 2)
+    rig.step(29 * TICKS_PER_SLOT + 2)
     (emcy,) = emcys(rig)
     assert emcy.code is EmcyCode.SETPOINT_UNDERRUN and emcy.slot == 30
     drive = rig.drives.drive(NODE)
@@ -95,7 +102,7 @@ def test_underrun_decelerates_faults_and_never_makes_the_late_move(rig) -> None:
     stopped_at = rig.drives.true_position(NODE)
     assert stopped_at - fault_at == pytest.approx(1.0, abs=0.05)
     # a late setpoint is discarded, nothing moves
-    rig.send_message(SetpointPdo(NODE, start + 40 * 30 + 5000, 30))
+    rig.send_message(SetpointPdo(NODE, start + 100 * 30 + 5000, 30))
     rig.step(50)
     assert rig.drives.true_position(NODE) == stopped_at
     status = [StatusPdo.decode(i, d) for i, d in rig.take(0x281)]
@@ -122,6 +129,7 @@ def test_sequence_gap_and_overflow_fault(rig_factory) -> None:
 
 
 def test_estop_frame_quick_stops_every_drive_with_emcy_9000(rig) -> None:
+    hold_after_stop(rig, 1, 2, 3)
     for node in (1, 2, 3):
         rig.enable(node, OpMode.PROFILE_POSITION)
     rig.take()
@@ -145,13 +153,14 @@ def test_estop_frame_quick_stops_every_drive_with_emcy_9000(rig) -> None:
 
 
 def test_host_heartbeat_loss_quick_stops_within_its_time(rig) -> None:
+    hold_after_stop(rig, NODE)
     rig.enable(NODE, OpMode.PROFILE_POSITION)
     rig.take()
     for _ in range(5):
         rig.send(0x77F, b"\x05")
         rig.step(50)
     assert not emcys(rig)
-    rig.step(150)  # 0x1016 = 150 ms after the last heartbeat
+    rig.step(250)  # 0x1016 = 250 ms after the last heartbeat
     (emcy,) = emcys(rig)
     assert emcy.code is EmcyCode.HOST_HEARTBEAT_LOST
     assert rig.drives.drive(NODE).sm.state is State.QUICK_STOP_ACTIVE
@@ -305,15 +314,16 @@ def test_delayed_setpoints_arrive_late_and_underrun(rig) -> None:
     rig.send_message(Sync(1))
     rig.step(1)
     rig.take()
-    rig.drives.faults.delay_rpdos(NODE, 0.1)  # 100 ms late, the buffer holds 36 ms
+    rig.drives.faults.delay_rpdos(NODE, 0.2)  # 200 ms late, the buffer holds 90 ms
     for k in range(10, 20):
         rig.send_message(SetpointPdo(NODE, pos, k))
-    rig.step(50)
+    rig.step(150)
     (emcy,) = emcys(rig)
     assert (emcy.code, emcy.slot) == (EmcyCode.SETPOINT_UNDERRUN, 10)
 
 
 def test_nmt_stop_stops_the_axis_without_emcy(rig) -> None:
+    hold_after_stop(rig, NODE)
     rig.enable(NODE, OpMode.PROFILE_POSITION)
     rig.take()
     rig.nmt(NmtCommandSpecifier.STOP, NODE)
