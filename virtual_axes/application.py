@@ -180,7 +180,7 @@ class Cia402Application(OperatingModes):
     def _on_controlword(self, controlword: int) -> None:
         previous = self.previous_controlword
         self.previous_controlword = controlword
-        qs_option = _int(self.values, (od.QUICK_STOP_OPTION_CODE, 0), DEFAULT_QUICK_STOP_OPTION.value)
+        qs_option = self._quick_stop_option()
         was_disabled = self.sm.state is State.SWITCH_ON_DISABLED
         number = self.sm.on_controlword(controlword, qs_option)
         if number is not None:
@@ -292,13 +292,16 @@ class Cia402Application(OperatingModes):
         self._emcy(code, detail)
 
     # ----------------------------------------------------------------- stop ramps
+    def _quick_stop_option(self) -> int:
+        return _int(self.values, (od.QUICK_STOP_OPTION_CODE, 0), DEFAULT_QUICK_STOP_OPTION.value)
+
     def _quick_stop_decel(self) -> float:
         return float(max(1, _int(self.values, (od.QUICK_STOP_DECELERATION, 0))))
 
     def _tick_stop(self, state: State) -> None:
         """QUICK STOP ACTIVE (0x605A) or FAULT REACTION ACTIVE (0x605E) ramps."""
         if state is State.QUICK_STOP_ACTIVE:
-            option = _int(self.values, (od.QUICK_STOP_OPTION_CODE, 0), DEFAULT_QUICK_STOP_OPTION.value)
+            option = self._quick_stop_option()
             if option in (1, 5):
                 decel = float(max(1, _int(self.values, (od.PROFILE_DECELERATION, 0))))
             else:
