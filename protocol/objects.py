@@ -135,6 +135,8 @@ FI_STALL = 4  # UNSIGNED8 1: the motor stalls (missed steps) from now on
 FI_ENCODER_GLITCH_COUNTS = 5  # INTEGER32 write: one jump of the feedback by this
 FI_LIMIT_SWITCH_TRIP = 6  # UNSIGNED8 bit0 negative, bit1 positive switch forced active
 FI_MUTE = 7  # UNSIGNED8 1: stop answering anything (restored only by the Python API)
+FI_CRASH = 8  # UNSIGNED8 1: the simulator's drive loop crashes (its process must end)
+HOMING_TIMEOUT = 0x2040  # UNSIGNED32 ms: homing error 0xFF20 (detail 1) after this; 0 = derived
 AXIS_PHYSICS = 0x2030  # RECORD: the simulated mechanics (virtual drives), counts
 AP_NEGATIVE_LIMIT_SWITCH_COUNTS = 1  # INTEGER32 switch active at or below
 AP_POSITIVE_LIMIT_SWITCH_COUNTS = 2  # INTEGER32 switch active at or above
@@ -151,5 +153,8 @@ KYCT_VENDOR_ID = 0x4B594354
 PRODUCT_CODE_LINEAR = 125  # KYCT125 ball-screw linear stage
 PRODUCT_CODE_ROTARY = 140  # KYCT140 worm-gear rotary table
 REVISION_NUMBER = 0x0001_0000
+#: 0x1018:03 per product (protocol.joints.IDENTITY); both firmwares are at revision 1.0.
+REVISION_LINEAR = REVISION_NUMBER
+REVISION_ROTARY = REVISION_NUMBER
 #: 0x1000: CiA 402 (0x0192) with type stepper motor drive (0x04 in bits 16-23).
 DEVICE_TYPE_CIA402_STEPPER = 0x0004_0192

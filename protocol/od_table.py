@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from dockctl.protocol import objects as od
 from dockctl.protocol import pdo, timing
+from dockctl.protocol.cia402 import DEFAULT_QUICK_STOP_OPTION
 
 
 class DataType(enum.Enum):
@@ -243,6 +244,7 @@ OBJECTS: tuple[Obj, ...] = (
         (od.FI_ENCODER_GLITCH_COUNTS, e("Encoder glitch", I32, "rw", 0, unit="counts")),
         (od.FI_LIMIT_SWITCH_TRIP, e("Limit switch trip", U8, "rw", 0)),
         (od.FI_MUTE, e("Mute", U8, "rw", 0)),
+        (od.FI_CRASH, e("Crash the simulator", U8, "rw", 0)),
     ),
     group(
         od.AXIS_PHYSICS,
@@ -263,12 +265,19 @@ OBJECTS: tuple[Obj, ...] = (
         (od.AP_FEEDBACK_QUANTUM_COUNTS, e("Feedback quantum", U32, "rw", 10, unit="counts")),
         (od.AP_AXIS_KIND, e("Axis kind", U8, "rw", 0)),
     ),
+    var(od.HOMING_TIMEOUT, "Homing timeout", U32, "rw", 0, unit="ms"),
     # --- CiA 402 -------------------------------------------------------------------------
     var(od.ABORT_CONNECTION_OPTION_CODE, "Abort connection option code", I16, "rw", 3),
     var(od.ERROR_CODE, "Error code", U16, "ro", 0, True),
     var(od.CONTROLWORD, "Controlword", U16, "rw", 0, True),
     var(od.STATUSWORD, "Statusword", U16, "ro", 0, True),
-    var(od.QUICK_STOP_OPTION_CODE, "Quick stop option code", I16, "rw", 6),
+    var(
+        od.QUICK_STOP_OPTION_CODE,
+        "Quick stop option code",
+        I16,
+        "rw",
+        DEFAULT_QUICK_STOP_OPTION.value,
+    ),
     var(od.FAULT_REACTION_OPTION_CODE, "Fault reaction option code", I16, "rw", 2),
     var(od.MODES_OF_OPERATION, "Modes of operation", I8, "rw", 0, True),
     var(od.MODES_OF_OPERATION_DISPLAY, "Modes of operation display", I8, "ro", 0, True),

@@ -27,10 +27,11 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from dockctl.protocol import objects as od
+from dockctl.protocol import timing
 from dockctl.protocol._fields import I32, U16, U32, check_enum, check_int, check_length, enum_from
 from dockctl.protocol.cia402 import OpMode, state_from_statusword
 from dockctl.protocol.cobid import Function, check_node_id, cob_id, parse_cob_id
-from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.emcy import EmcyCode, code_from, code_value
 from dockctl.protocol.errors import DecodeError, EncodeError
 
 
@@ -117,7 +118,7 @@ TPDO1_FEEDBACK = PdoMapping(
         MappedObject(od.DRIVE_PERIOD_COUNTER, 0, 16),
     ),
     od.TRANSMISSION_TYPE_EVENT_MANUFACTURER,
-    event_timer_ms=4,
+    event_timer_ms=timing.DEFAULT_PERIOD_US // 1000,  # one per interpolation period
 )
 TPDO2_STATUS = PdoMapping(
     Function.TPDO2,
@@ -138,7 +139,7 @@ TPDO3_DIAGNOSTICS = PdoMapping(
         MappedObject(od.FOLLOWING_ERROR_ACTUAL_VALUE, 0, 32),
     ),
     od.TRANSMISSION_TYPE_EVENT_MANUFACTURER,
-    event_timer_ms=4,
+    event_timer_ms=timing.DEFAULT_PERIOD_US // 1000,
     enabled=False,
 )
 TPDO4_UNUSED = PdoMapping(
@@ -327,16 +328,18 @@ class StatusPdo:
     node_id: int
     statusword: int
     op_mode_display: OpMode
-    error_code: EmcyCode
+    error_code: EmcyCode | int  # 0x603F: the member when known, else the raw u16 (as Emcy)
 
     def __post_init__(self) -> None:
         check_node_id(self.node_id)
         _check_statusword(self.statusword)
         check_enum("op_mode_display", self.op_mode_display, OpMode)
-        check_enum("error_code", self.error_code, EmcyCode)
+        object.__setattr__(self, "error_code", code_from(self.error_code))
 
     def encode(self) -> tuple[int, bytes]:
-        data = _TPDO2.pack(self.statusword, self.op_mode_display.value, self.error_code.value)
+        data = _TPDO2.pack(
+            self.statusword, self.op_mode_display.value, code_value(self.error_code)
+        )
         return cob_id(Function.TPDO2, self.node_id), data
 
     @classmethod
@@ -349,7 +352,7 @@ class StatusPdo:
                 node_id,
                 statusword,
                 enum_from("op_mode_display", mode, OpMode),
-                enum_from("error_code", code, EmcyCode),
+                code_from(code),
             )
 
 

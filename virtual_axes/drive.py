@@ -25,7 +25,13 @@ from dockctl.protocol.emcy import EmcyCode
 from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
 from dockctl.virtual_axes.application import Cia402Application
 from dockctl.virtual_axes.cia402 import StateMachine
-from dockctl.virtual_axes.config import AxisConfig, AxisKind
+from dockctl.virtual_axes.config import AxisConfig
+from dockctl.virtual_axes.drive_objects import (
+    SCALING_KEYS,
+    SUPPORTED_QUICK_STOP_OPTIONS,
+    DriveObjects,
+    InjectedCrash,
+)
 from dockctl.virtual_axes.interpolation import InterpolationBuffer
 from dockctl.virtual_axes.nmt import COMMAND_TO_STATE, HeartbeatConsumer, HeartbeatProducer
 from dockctl.virtual_axes.objects import (
@@ -59,7 +65,7 @@ def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
     return int(value) if value is not None else default
 
 
-class Drive(ProcessData, Cia402Application):
+class Drive(ProcessData, DriveObjects, Cia402Application):
     """A simulated KYCT axis drive.
 
     Args:
@@ -83,15 +89,11 @@ class Drive(ProcessData, Cia402Application):
         self.tick_s = 1.0 / tick_hz
         self.tick_us = round(1e6 / tick_hz)
         self._bus_send = send
-        self.physics = AxisPhysics(axis, self.tick_s)
-        p = self.physics
-        # feedback faster than the step generator can move, plus two lines: an encoder glitch
-        self._glitch_threshold = p.max_steps_per_tick / p.steps_per_count + 2 * p.quantum_counts
-        # sensor and step count disagree by more than 64 microsteps: the motor is blocked
-        self._stall_threshold = max(4 * p.quantum_counts, 64 / p.steps_per_count)
         self.store = ObjectStore(load_object_dictionary(self.node_id), self.node_id)
         self.values = self.store.values
         self.object_dictionary = self.store.object_dictionary
+        self.physics = AxisPhysics(axis, self.tick_s, self._scaling().counts_per_unit)
+        self._set_monitor_thresholds()
         self.sdo = SdoServer(0x600 + self.node_id, 0x580 + self.node_id, self)
         self.sdo.network = self  # SdoServer only calls network.send_message
         self.heartbeat = HeartbeatProducer(self._send, self.node_id, self.tick_us)
@@ -99,12 +101,15 @@ class Drive(ProcessData, Cia402Application):
         self.routes_changed = True
         self.muted = False
         self._mute_pending = False
+        self.crash_pending = False
         self.online = False  # set by DriveSet.start: frames go out from then on
         #: drive ticks due but not yet run while a frame is handled (set by the loop owner)
         self.pending_ticks: Callable[[], int] = lambda: 0
         self.drive_ticks = 0  # since power-up
         self.power_ups = 0
         self.emcy_log: list[tuple[int, EmcyCode, int]] = []  # (drive tick, code, detail)
+        #: received frames dropped for a wrong length (CiA 301 leaves them unprocessed)
+        self.malformed_frames = 0
         self._power_up()
 
     # ================================================================= SDO server hooks
@@ -158,8 +163,13 @@ class Drive(ProcessData, Cia402Application):
                 raise SdoAbortedError(ABORT_INVALID_VALUE)  # a mode this drive does not have
             self.values[key] = value
             return
+        if index == od.QUICK_STOP_OPTION_CODE and int(value) not in SUPPORTED_QUICK_STOP_OPTIONS:
+            raise SdoAbortedError(ABORT_INVALID_VALUE)  # docs/protocol.md §4: 2 or 6
+        previous = self.values.get(key)
         self.values[key] = value
-        if index == od.CONTROLWORD:
+        if key in SCALING_KEYS:
+            self._on_scaling(key, int(value), previous)
+        elif index == od.CONTROLWORD:
             self._on_controlword(int(value))
         elif index == od.PRODUCER_HEARTBEAT_TIME:
             self.heartbeat.configure(int(value), self.drive_ticks)
@@ -185,6 +195,8 @@ class Drive(ProcessData, Cia402Application):
         if self.power_ups > 1:
             # the counter comes up at an arbitrary value; the mechanics have not moved
             seed = (self.axis.power_up_counts * 7919 + self.power_ups * 104729) % (2**21)
+            self.physics.set_unit(self._scaling().counts_per_unit)  # the default scaling
+            self._set_monitor_thresholds()
             self.physics.power_up(seed - 2**20)
         self.drive_ticks = 0
         self.sm = StateMachine()
@@ -194,27 +206,6 @@ class Drive(ProcessData, Cia402Application):
         self._reset_communication()
         self.sm.initialised()  # transition 1: self-test done
         self._refresh_live()
-
-    def _apply_axis_objects(self) -> None:
-        """Identity, scaling and physics objects of this joint (the EDS holds a linear one)."""
-        axis = self.axis
-        v = self.values
-        rotary = axis.kind is AxisKind.ROTARY
-        v[(od.IDENTITY, od.IDENTITY_PRODUCT_CODE)] = (
-            od.PRODUCT_CODE_ROTARY if rotary else od.PRODUCT_CODE_LINEAR
-        )
-        v[(od.IDENTITY, od.IDENTITY_SERIAL)] = axis.node_id
-        v.update(axis.scaling().objects())
-        p = self.physics
-        cpa = p.counts_per_au
-        v[(od.AXIS_PHYSICS, od.AP_NEGATIVE_LIMIT_SWITCH_COUNTS)] = round(p.neg_limit_au * cpa)
-        v[(od.AXIS_PHYSICS, od.AP_POSITIVE_LIMIT_SWITCH_COUNTS)] = round(p.pos_limit_au * cpa)
-        v[(od.AXIS_PHYSICS, od.AP_HOME_SWITCH_COUNTS)] = round(axis.home_switch_au * cpa)
-        v[(od.AXIS_PHYSICS, od.AP_FULL_STEPS_PER_REV)] = axis.full_steps_per_rev
-        v[(od.AXIS_PHYSICS, od.AP_MICROSTEPS)] = axis.microsteps
-        v[(od.AXIS_PHYSICS, od.AP_MAX_STEP_RATE)] = round(axis.max_step_rate_hz)
-        v[(od.AXIS_PHYSICS, od.AP_FEEDBACK_QUANTUM_COUNTS)] = p.quantum_counts
-        v[(od.AXIS_PHYSICS, od.AP_AXIS_KIND)] = 1 if rotary else 0
 
     def _reset_communication(self) -> None:
         self.store.reset(0x1000, 0x1FFF)
@@ -280,15 +271,30 @@ class Drive(ProcessData, Cia402Application):
             self._bus_send(can_id, data)
 
     # ================================================================= received frames
+    def _malformed(self, can_id: int, data: bytes) -> None:
+        self.malformed_frames += 1
+        logger.debug("node %d: dropped 0x%03X with %d bytes", self.node_id, can_id, len(data))
+
     def _on_sdo(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if len(data) != 8:
+            self._malformed(can_id, data)  # an SDO frame has 8 bytes (CiA 301 §7.2.4.3)
+            return
         if self.nmt_state is NmtState.STOPPED:
             return  # no SDO in STOPPED (CiA 301)
+        if self.sdo._index is None:
+            # python-canopen 2.4's SdoServer.abort() packs the index of the last request: with
+            # none yet (a first frame with an invalid command specifier) it raised struct.error
+            # and ended the drive loop; an abort then names the frame's own object
+            self.sdo._index, self.sdo._subindex = int.from_bytes(data[1:3], "little"), data[3]
         self.sdo.on_request(can_id, data, timestamp)
         if self.tpdos:
             self._change_pdos()
 
     def _on_nmt(self, can_id: int, data: bytes, timestamp: float) -> None:
-        if len(data) != 2 or data[1] not in (0, self.node_id):
+        if len(data) != 2:
+            self._malformed(can_id, data)
+            return
+        if data[1] not in (0, self.node_id):
             return
         command = data[0]
         stop = NmtCommandSpecifier.STOP.value
@@ -331,11 +337,17 @@ class Drive(ProcessData, Cia402Application):
             self.muted = muted
 
     def _on_host_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if len(data) != 1:
+            self._malformed(can_id, data)  # not a heartbeat: it does not feed the monitor
+            return
         self.consumer.received(self.arrival_tick())
 
     # ================================================================= the tick
     def tick(self, loop_ticks: int) -> None:
         """One drive tick: state reactions, the active mode, physics, monitors, TPDOs."""
+        if self.crash_pending:
+            self.crash_pending = False
+            raise InjectedCrash(f"node {self.node_id}: crash injected")
         if self._mute_pending:
             self._mute_pending = False
             self.muted = True
@@ -372,9 +384,10 @@ class Drive(ProcessData, Cia402Application):
         elif self.sm.power_enabled:
             self.ramp_down = False
             physics.tick(self.demand - self.offset_counts)
-        else:  # de-energised: the motor makes no steps, the demand follows the axis
+        else:  # de-energised: the motor makes no steps (whatever the sensor says), the demand
+            # follows the axis; a loaded lift back-drives (docs/virtual_axes.md)
             self.ramp_down = False
-            physics.tick(float(physics.raw_counts))
+            physics.idle()
             self.demand = float(physics.raw_counts + self.offset_counts)
             self.demand_velocity = 0.0
         raw = physics.raw_counts
@@ -388,34 +401,6 @@ class Drive(ProcessData, Cia402Application):
         if self.tpdos:
             self._timer_pdos()
             self._change_pdos()
-
-    # ================================================================= fault injection (OD)
-    def _on_fault_injection(self, subindex: int, value) -> None:
-        p = self.physics
-        if subindex == od.FI_HEARTBEAT_PAUSED:
-            self.heartbeat.paused = bool(value)
-        elif subindex == od.FI_STALL:
-            p.inject_stall(10**9 if value else 0)
-            if not value:
-                p.stall_ticks = 0
-        elif subindex == od.FI_ENCODER_GLITCH_COUNTS:
-            p.inject_encoder_glitch(int(value), 0)
-        elif subindex == od.FI_LIMIT_SWITCH_TRIP:
-            p.force_limit(False, bool(int(value) & 1))
-            p.force_limit(True, bool(int(value) & 2))
-        elif subindex == od.FI_MUTE:
-            if value:
-                self._mute_pending = True  # after the SDO acknowledgement has gone out
-        elif subindex not in (od.FI_DROP_SETPOINTS, od.FI_DELAY_SETPOINTS_MS):
-            raise SdoAbortedError(ABORT_INVALID_VALUE)
-
-    @property
-    def drop_setpoints(self) -> bool:
-        return bool(self.values.get((od.FAULT_INJECTION, od.FI_DROP_SETPOINTS), 0))
-
-    @property
-    def delay_setpoints_s(self) -> float:
-        return _int(self.values, (od.FAULT_INJECTION, od.FI_DELAY_SETPOINTS_MS)) / 1000.0
 
     def true_position(self) -> float:
         """Ground truth: where the carriage/table really is, mm or degrees."""

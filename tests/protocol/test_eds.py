@@ -94,7 +94,10 @@ def test_identity_and_device_type(dictionary: canopen.ObjectDictionary) -> None:
     assert dictionary[0x1000].default == 0x0004_0192
     assert dictionary[0x1018][1].default == od.KYCT_VENDOR_ID
     assert dictionary[0x6502].default == 0x61
-    assert dictionary[0x1016][1].default == 0x7F << 16 | 150
+    assert dictionary[0x1016][1].default == 0x7F << 16 | 250  # the host writes the same
+    assert dictionary[0x605A].default == 2  # CiA 402 default: ramp, then SWITCH ON DISABLED
+    assert dictionary[0x60C2][1].default == 1 and dictionary[0x60C2][2].default == -2  # 10 ms
+    assert dictionary[0x1800][5].default == 10  # TPDO1 every 10 ms
 
 
 def test_pdo_defaults_match_the_codecs(dictionary: canopen.ObjectDictionary) -> None:
@@ -166,3 +169,22 @@ def test_python_canopen_exports_and_reimports_it(dictionary, tmp_path: Path) -> 
     again = canopen.import_od(str(out), 5)
     assert [o.index for o in again.values()] == [o.index for o in dictionary.values()]
     assert again[0x1A00][1].default == dictionary[0x1A00][1].default
+
+
+def test_cia306_layout_strict_configparser_and_comments_section() -> None:
+    """CiA 306: the file starts with [FileInfo] (no comment lines glued onto it); the file's
+    comments sit in [Comments] with Lines=N; configparser in strict mode parses it (no
+    duplicate sections or keys) and python-canopen loads it."""
+    import configparser
+
+    text = EDS_PATH.read_text(encoding="utf-8")
+    assert text.startswith("[FileInfo]\n")
+    parser = configparser.ConfigParser(strict=True, interpolation=None)
+    parser.optionxform = str  # keep the case of the keys
+    parser.read_string(text)
+    comments = parser["Comments"]
+    lines = int(comments["Lines"])
+    assert lines >= 1 and all(f"Line{n}" in comments for n in range(1, lines + 1))
+    assert set(comments) == {"Lines", *(f"Line{n}" for n in range(1, lines + 1))}
+    assert parser["FileInfo"]["FileName"] == "kyct_drive.eds"
+    assert canopen.import_od(str(EDS_PATH), 1)[0x1018][2].default == 125
