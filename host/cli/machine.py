@@ -377,7 +377,7 @@ def run_status(args) -> int:
 
     mech, cfg = _configs(args)
     with _session(args, bus_from_args(args), cfg, mech, None) as s:
-        report = status_report(s, query=args.query)
+        report = status_report(s.axes, s.mech, query=args.query)
     if args.json:
         print(json.dumps(report.to_json()))
         return 0

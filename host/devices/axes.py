@@ -29,9 +29,9 @@ from dockctl.protocol.cia402 import (
 )
 from dockctl.protocol.errors import DecodeError
 from dockctl.protocol.cobid import HOST_NODE_ID
-from dockctl.protocol.emcy import EmcyCode, HomingFailure
+from dockctl.protocol.emcy import EmcyCode, HomingFailure, describe_emcy
 from dockctl.protocol.frames import Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState
-from dockctl.protocol.scaling import KYCT125_SCALING, KYCT140_SCALING
+from dockctl.protocol.joints import JOINTS
 from dockctl.protocol.timing import (
     DEFAULT_BUFFER_SIZE,
     DEFAULT_SYNC_CYCLE_US,
@@ -39,16 +39,15 @@ from dockctl.protocol.timing import (
     slots_for,
 )
 
+from dockctl.host.devices.configure import SdoAccess, Setting, apply
 from dockctl.host.devices.drive import Feedback, RemoteDrive
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import HomingSpec, MachineConfig
-from dockctl.host.planning.mechanism import JOINT_NAMES
 from dockctl.host.transport.clock import wall_time_s
 
 logger = logging.getLogger(__name__)
 
 EDS_PATH = str(resources.files("dockctl.protocol") / "kyct_drive.eds")
-ROTARY_JOINTS = (3, 7)
 SDO_TIMEOUT_S = 1.0
 SDO_RETRIES = 3
 STILL_INTERVAL_S = 0.05
@@ -68,6 +67,7 @@ class Axes:
         cfg: machine configuration.
         on_emcy: receive-thread callback for every EMCY.
         on_feedback: receive-thread callback for every feedback frame.
+        strokes: half-stroke of J1..J8, mm/deg (the mechanism's; written to 0x607D).
     """
 
     def __init__(
@@ -76,14 +76,18 @@ class Axes:
         cfg: MachineConfig,
         on_emcy: Callable[[RemoteDrive, Emcy], None] | None = None,
         on_feedback: Callable[[RemoteDrive, Feedback], None] | None = None,
+        strokes: Sequence[float] = (),
     ) -> None:
         self.link = link
         self.cfg = cfg
+        if len(strokes) != len(JOINTS):
+            raise ValueError("Axes needs the half-stroke of every joint (0x607D)")
+        #: half-stroke of each joint (mm/deg): 0x607D = ±stroke around the zero pose
+        self.strokes = tuple(float(s) for s in strokes)
         self.drives: list[RemoteDrive] = []
         self.nodes: list[canopen.RemoteNode] = []
         for j, node_id in enumerate(cfg.node_ids):
-            scaling = KYCT140_SCALING if j in ROTARY_JOINTS else KYCT125_SCALING
-            self.drives.append(RemoteDrive(link, JOINT_NAMES[j], node_id, scaling,
+            self.drives.append(RemoteDrive(link, JOINTS[j].name, node_id, JOINTS[j].scaling,
                                            on_emcy=on_emcy, on_feedback=on_feedback))
         self._hb_stop = threading.Event()
         self._hb_thread: threading.Thread | None = None
@@ -204,30 +208,58 @@ class Axes:
                 raise BusError(f"{d.joint} (node {d.node_id}) is not a KYCT CiA 402 drive "
                                f"(vendor 0x{vendor:08X}, device type 0x{device_type:08X})")
 
+    def settings(self, j: int) -> list[Setting]:
+        """What joint ``j``'s drive must hold before it is enabled (docs/protocol.md §12)."""
+        joint, d, cfg = JOINTS[j], self.drives[j], self.cfg
+        ident = joint.identity
+        period = InterpolationPeriod.from_period_us(cfg.stream_period_us)
+        stroke = d.scaling.to_counts(self.strokes[j])
+        out = [
+            Setting(od.IDENTITY, od.IDENTITY_VENDOR_ID, ident.vendor_id, "vendor id", True),
+            Setting(od.IDENTITY, od.IDENTITY_PRODUCT_CODE, ident.product_code, "product code",
+                    True),
+            Setting(od.IDENTITY, od.IDENTITY_REVISION, ident.revision, "revision", True),
+        ]
+        out += [Setting(index, sub, value, "scaling")
+                for (index, sub), value in joint.scaling.objects().items()]
+        out += [
+            Setting(od.SOFTWARE_POSITION_LIMIT, od.SOFTWARE_POSITION_LIMIT_MIN, -stroke,
+                    "software position limit (min)"),
+            Setting(od.SOFTWARE_POSITION_LIMIT, od.SOFTWARE_POSITION_LIMIT_MAX, stroke,
+                    "software position limit (max)"),
+            Setting(od.QUICK_STOP_OPTION_CODE, 0, 6 if cfg.hold_after_stop[j] else 2,
+                    "quick stop option code"),
+            Setting(od.PRODUCER_HEARTBEAT_TIME, 0, round(cfg.drive_heartbeat_period_s * 1000),
+                    "producer heartbeat time"),
+            Setting(od.CONSUMER_HEARTBEAT_TIME, 1,
+                    HOST_NODE_ID << 16 | round(cfg.host_heartbeat_timeout_s * 1000),
+                    "consumer heartbeat time (host)"),
+            Setting(od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS, period.units,
+                    "interpolation period units"),
+            Setting(od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX, period.index,
+                    "interpolation period index"),
+            Setting(od.FOLLOWING_ERROR_WINDOW, 0, d.scaling.to_counts(cfg.following_error[j]),
+                    "following error window"),
+            # docs/protocol.md §9, host rule 1: buffer >= lookahead + margin, TPDO1 each
+            # period, SYNC cycle.
+            Setting(od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_ACTUAL_SIZE,
+                    self.buffer_slots, "interpolation buffer size"),
+            Setting(od.TPDO_COMM_BASE, od.PDO_COMM_EVENT_TIMER,
+                    max(1, round(cfg.stream_period_s * 1000)), "TPDO1 event timer"),
+            Setting(od.COMMUNICATION_CYCLE_PERIOD, 0, DEFAULT_SYNC_CYCLE_US, "SYNC cycle"),
+        ]
+        return out
+
     def configure(self) -> None:
-        """Write the stream period, heartbeat times and monitors into every drive."""
-        period = InterpolationPeriod.from_period_us(self.cfg.stream_period_us)
-        hb_ms = round(self.cfg.drive_heartbeat_period_s * 1000)
+        """Check identity, write and read back every setting of every drive (before enable).
+
+        Raises:
+            BusError: naming the drive, the object, the expected and the found value.
+        """
         for j, (d, node) in enumerate(zip(self.drives, self.nodes, strict=True)):
-            try:
-                node.sdo[od.PRODUCER_HEARTBEAT_TIME].raw = hb_ms
-                node.sdo[od.CONSUMER_HEARTBEAT_TIME][1].raw = (
-                    HOST_NODE_ID << 16 | round(self.cfg.host_heartbeat_timeout_s * 1000))
-                node.sdo[od.INTERPOLATION_TIME_PERIOD][od.INTERPOLATION_TIME_UNITS].raw = \
-                    period.units
-                node.sdo[od.INTERPOLATION_TIME_PERIOD][od.INTERPOLATION_TIME_INDEX].raw = \
-                    period.index
-                node.sdo[od.FOLLOWING_ERROR_WINDOW].raw = d.scaling.to_counts(
-                    self.cfg.following_error[j])
-                # docs/protocol.md §9, host rule 1: buffer >= lookahead + margin, TPDO1 each
-                # period, SYNC cycle.
-                node.sdo[od.INTERPOLATION_DATA_CONFIGURATION][od.IP_BUFFER_ACTUAL_SIZE].raw = \
-                    self.buffer_slots
-                node.sdo[od.TPDO_COMM_BASE][od.PDO_COMM_EVENT_TIMER].raw = max(
-                    1, round(self.cfg.stream_period_s * 1000))
-                node.sdo[od.COMMUNICATION_CYCLE_PERIOD].raw = DEFAULT_SYNC_CYCLE_US
-            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
-                raise _sdo_error(d, "configuration", err) from err
+            access = SdoAccess(JOINTS[j], node, d.node_id, SDO_TIMEOUT_S)
+            written = apply(access, self.settings(j))
+            logger.debug("%s configured: %s", d.joint, ", ".join(written) or "as it was")
 
     def nmt(self, command: NmtCommandSpecifier) -> None:
         """Broadcast an NMT command to all nodes."""
@@ -262,14 +294,21 @@ class Axes:
             d.wait_for(lambda x: x.state is not None and x.state is not State.FAULT,
                        self.cfg.state_timeout_s, "fault reset")
         stopped = [d for d in self.drives if d.state is State.QUICK_STOP_ACTIVE]
-        if stopped:  # e.g. left by a heartbeat loss: transition 12 first (no SHUTDOWN there)
-            self._all(Command.DISABLE_VOLTAGE, mode, State.SWITCH_ON_DISABLED, stopped)
-        if all(d.state is State.OPERATION_ENABLED for d in self.drives):
-            self.set_mode(mode)
-            return
-        self._all(Command.SHUTDOWN, mode, State.READY_TO_SWITCH_ON)  # transition 2 / 8
-        self._all(Command.SWITCH_ON, mode, State.SWITCHED_ON)  # transition 3
-        self._all(Command.ENABLE_OPERATION, mode, State.OPERATION_ENABLED)  # transition 4
+        held = [d for j, d in enumerate(self.drives)
+                if d in stopped and self.cfg.hold_after_stop[j]]
+        if held:  # a lift holding the segment: straight back to enabled (16), never released
+            self._all(Command.ENABLE_OPERATION, mode, State.OPERATION_ENABLED, held)
+        released = [d for d in stopped if d not in held]
+        if released:  # e.g. left by a heartbeat loss: transition 12 first (no SHUTDOWN there)
+            self._all(Command.DISABLE_VOLTAGE, mode, State.SWITCH_ON_DISABLED, released)
+        # Drives already enabled (a holding lift among them) are never shut down on the way:
+        # transition 8 would switch their power stage off.
+        rest = [d for d in self.drives if d.state is not State.OPERATION_ENABLED]
+        if rest:
+            self._all(Command.SHUTDOWN, mode, State.READY_TO_SWITCH_ON, rest)  # transition 2
+            self._all(Command.SWITCH_ON, mode, State.SWITCHED_ON, rest)  # transition 3
+            self._all(Command.ENABLE_OPERATION, mode, State.OPERATION_ENABLED, rest)  # 4
+        self.set_mode(mode)
 
     def set_mode(self, mode: OpMode, drives: Sequence[RemoteDrive] | None = None) -> None:
         """Change mode of operation while enabled; waits for 0x6061 to follow."""
@@ -427,7 +466,7 @@ class Axes:
                 return HomingFailure(e.detail).name.lower().replace("_", " ")
             except ValueError:
                 return f"homing error, detail {e.detail}"
-        return f"{e.code.name.lower().replace('_', ' ')} (EMCY 0x{e.code.value:04X})"
+        return describe_emcy(e.code).replace("(0x", "(EMCY 0x", 1)
 
     def profile_move(self, targets: dict[int, float], velocities: dict[int, float],
                      abort: threading.Event, timeout_s: float,
@@ -464,7 +503,8 @@ class Axes:
             if faulted:
                 d = faulted[0]
                 raise MotionAborted(f"{d.joint} left OPERATION ENABLED during move "
-                                    f"({d.state.value if d.state else '?'}, {d.error_code.name})")
+                                    f"({d.state.value if d.state else '?'}, "
+                                    f"{describe_emcy(d.error_code)})")
             if all((d.statusword or 0) & SW_TARGET_REACHED and d.position is not None
                    and abs(d.position - targets[j]) < 0.05 for j, d in zip(targets, drives)):
                 return

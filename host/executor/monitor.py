@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dockctl.protocol.cia402 import SW_INTERNAL_LIMIT_ACTIVE
-from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.emcy import EmcyCode, describe_emcy
 from dockctl.protocol.frames import Emcy
 from dockctl.protocol.timing import unwrap_slot
 
@@ -138,11 +138,11 @@ class FeedbackMonitor:
 
     # ---- receive thread ---------------------------------------------------------------------
     def on_emcy(self, drive: RemoteDrive, emcy: Emcy) -> None:
+        """Every EMCY is recorded with its bytes; every code but "no error" trips E-STOP."""
         code = emcy.code
-        name = code.name if isinstance(code, EmcyCode) else "unknown"
-        value = code.value if isinstance(code, EmcyCode) else int(code)
-        self.recorder.event(EventKind.FAULT, f"{drive.joint}: {name} (0x{value:04X})",
-                            joint=drive.joint, raw=emcy.encode()[1].hex())
+        text = describe_emcy(code)
+        self.recorder.event(EventKind.FAULT, f"{drive.joint}: {text}", joint=drive.joint,
+                            raw=emcy.encode()[1].hex())
         if code is EmcyCode.NO_ERROR:
             return
         if code is EmcyCode.NETWORK_ESTOP:
@@ -151,9 +151,8 @@ class FeedbackMonitor:
             self.safety.trip(f"e-stop on the bus (EMCY 0x9000 from {drive.joint})", drive.joint)
             return
         if code in POSITION_LOST_CODES:
-            self.safety.lose_position(f"{drive.joint}: {name.lower()}")
-        text = name.lower().replace("_", " ")
-        self.safety.trip(f"{drive.joint}: {text} (EMCY 0x{value:04X})", drive.joint)
+            self.safety.lose_position(f"{drive.joint}: {text}")
+        self.safety.trip(f"{drive.joint}: {text.replace('(0x', '(EMCY 0x', 1)}", drive.joint)
 
     def on_feedback(self, drive: RemoteDrive, fb: Feedback) -> None:
         j = JOINT_INDEX[drive.joint]

@@ -85,7 +85,8 @@ class Session:
         self.limits = monitor_limits(cfg)
         self.monitor = FeedbackMonitor(self.limits, mech, self.safety, self.recorder)
         self.axes = Axes(self.link, cfg, on_emcy=self.monitor.on_emcy,
-                         on_feedback=self.monitor.on_feedback)
+                         on_feedback=self.monitor.on_feedback,
+                         strokes=[j.limit(0) for j in mech.joints])
         self.watchdog = Watchdog(self.link.clock, self.axes.drives, self.limits, self.safety)
         self.estop_latency_s: float | None = None
         self._enabled_here = False

@@ -19,11 +19,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from dockctl.protocol.cia402 import SW_HOMED
-from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.emcy import EmcyCode, describe_emcy
 
+from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.drive import RemoteDrive
-from dockctl.host.executor.session import Session
 from dockctl.host.planning.kinematics import forward
+from dockctl.host.planning.mechanism import Mechanism
 
 #: How long a passive status listens: more than one TPDO2 keep-alive (100 ms) and three
 #: heartbeat periods of the drives (100 ms).
@@ -66,7 +67,7 @@ class StatusReport:
 
 
 def _fault_name(code) -> str:
-    return code.name if isinstance(code, EmcyCode) else f"0x{int(code):04X}"
+    return code.name if isinstance(code, EmcyCode) else describe_emcy(code)
 
 
 def _listened(d: RemoteDrive) -> DriveStatus:
@@ -89,13 +90,13 @@ def _queried(d: RemoteDrive, row: dict) -> DriveStatus:
         last_fault=row["last_fault"], source="sdo")
 
 
-def status_report(session: Session, query: bool = False, listen_s: float = LISTEN_S) -> StatusReport:
+def status_report(axes: Axes, mech: Mechanism, query: bool = False,
+                  listen_s: float = LISTEN_S) -> StatusReport:
     """Listen (and with ``query``, read by SDO), then report.
 
     Raises:
         BusError: no heartbeat from some drive (named) within the connect timeout.
     """
-    axes = session.axes
     started = time.monotonic()
     axes.wait_heartbeats()
     time.sleep(max(0.0, listen_s - (time.monotonic() - started)))
@@ -107,6 +108,6 @@ def status_report(session: Session, query: bool = False, listen_s: float = LISTE
     positions = [d.position for d in drives]
     span = None
     if all(p is not None and math.isfinite(p) for p in positions):
-        span = float(forward(session.mech, np.asarray(positions, dtype=float)).span_error_mm)
-    foreign = session.link.foreign_master
+        span = float(forward(mech, np.asarray(positions, dtype=float)).span_error_mm)
+    foreign = axes.link.foreign_master
     return StatusReport(drives, span, None if foreign is None else foreign.what)

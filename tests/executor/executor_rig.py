@@ -16,3 +16,17 @@ def open_session(tmp_path: Path, mech, cfg, name: str = "run", drives: Path = NE
     rec = open_recording(tmp_path / f"{name}.mcap", RecordingMetadata(verb="test"))
     session = Session(BusConfig(None), cfg, mech, rec, backend_config=str(drives))
     return session, rec
+
+
+def line(session, delta):
+    """(goal, setpoints): a jerk-limited pose line from the measured pose by ``delta``."""
+    import numpy as np
+
+    from dockctl.host.executor.operations import measured_pose, pose_line_profile
+    from dockctl.host.planning import Pose
+
+    start, _ = measured_pose(session)
+    goal = Pose.from_sequence(start.as_array() + np.asarray(delta, dtype=float))
+    sp = pose_line_profile(session, start, goal)
+    sp[0] = session.axes.positions()
+    return goal, sp

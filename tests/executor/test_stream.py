@@ -12,7 +12,6 @@ import time
 import numpy as np
 import pytest
 
-from dockctl.protocol.cia402 import State
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import MotionAborted
 from dockctl.host.executor.operations import (
