@@ -12,6 +12,7 @@ leave a silent bus), 2 bad configuration or bus arguments.
 from __future__ import annotations
 
 import argparse
+import os
 import json
 import logging
 import signal
@@ -71,10 +72,26 @@ def bus_kwargs_from(args: argparse.Namespace) -> dict[str, Any]:
     return kwargs
 
 
+def _raise_priority() -> str:
+    """Real drives are never late: where the OS allows it the drive process runs under the
+    real-time round-robin policy (priority 10, its loop thread inherits it), else at nice -10,
+    so ordinary load on the machine does not starve the simulated firmware."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10))
+        return "real-time round-robin priority 10"
+    except (AttributeError, OSError):
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, -10)
+            return "nice -10"
+        except (AttributeError, OSError):
+            return "normal priority (raising it is not permitted here)"
+
+
 def run(args: argparse.Namespace) -> int:
     """Host the drives until SIGINT/SIGTERM."""
     stop = threading.Event()
     sys.setswitchinterval(0.0005)  # the drive thread must not wait 5 ms for the GIL
+    logger.info("drive process at %s", _raise_priority())
 
     def _on_signal(signum: int, frame: object) -> None:
         stop.set()
