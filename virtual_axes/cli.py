@@ -73,18 +73,14 @@ def bus_kwargs_from(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _raise_priority() -> str:
-    """Real drives are never late: where the OS allows it the drive process runs under the
-    real-time round-robin policy (priority 10, its loop thread inherits it), else at nice -10,
-    so ordinary load on the machine does not starve the simulated firmware."""
+    """Real drives are never late: where the OS allows it the drive process runs at nice -10
+    (its loop thread inherits it), so ordinary load on the machine does not starve the
+    simulated firmware (docs/virtual_axes.md)."""
     try:
-        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10))
-        return "real-time round-robin priority 10"
+        os.setpriority(os.PRIO_PROCESS, 0, -10)
+        return "nice -10"
     except (AttributeError, OSError):
-        try:
-            os.setpriority(os.PRIO_PROCESS, 0, -10)
-            return "nice -10"
-        except (AttributeError, OSError):
-            return "normal priority (raising it is not permitted here)"
+        return "normal priority (raising it is not permitted here)"
 
 
 def run(args: argparse.Namespace) -> int:

@@ -3,11 +3,16 @@
 A dock shares the machine with other programs (a load of 2.5-5 on two cores is ordinary).
 The host's receive, heartbeat and streaming threads must get the CPU when a frame arrives; the
 optimiser, which runs in a child process, must never take it from them. Where the OS allows it
-the motion process runs under the real-time round-robin policy, otherwise at a negative nice
-value. Threads inherit the policy (which is why ``SCHED_RESET_ON_FORK`` is not used: on Linux it
-resets new threads too); the planner child is started through :data:`LOW_PRIORITY_LAUNCH`, which
-lowers itself to ``SCHED_IDLE`` / nice 19 before it imports anything. Each says what it got in
-the log.
+the motion process runs at nice -10 (ten times the CPU weight of a normal process: it wakes
+ahead of CPU hogs and keeps most of a core beside three of them); the planner child is started
+through :data:`LOW_PRIORITY_LAUNCH`, which lowers itself to nice 5 before it imports anything:
+below the motion process, yet not starved by ordinary load (at ``SCHED_IDLE`` a 30 x 20 plan took
+25 s beside other jobs). Threads inherit the nice value.
+
+The real-time round-robin policy was measured and rejected: with more than one real-time
+process on two cores (the host, the drive process, a second dockctl) a CPU-bound real-time
+thread delays the others by whole 100 ms time slices, and the drives saw the host heartbeat
+lost while the host waited for the result of a plan. Each process says what it got in the log.
 """
 
 from __future__ import annotations
@@ -19,18 +24,14 @@ from contextlib import contextmanager
 
 logger = logging.getLogger(__name__)
 
-#: Real-time priority of the motion process (1..99; low: above every normal process, below
-#: the kernel's own real-time threads).
-RT_PRIORITY = 10
 NICE_RAISED = -10
+NICE_PLANNER = 5
 
 #: ``python -c`` code that drops to the lowest priority, then runs a module as ``__main__``
 #: (format with ``module=``): a child of the raised motion process must not start raised.
 LOW_PRIORITY_LAUNCH = (
     "import os, runpy\n"
-    "try:\n    os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))\n"
-    "except (AttributeError, OSError):\n    pass\n"
-    "try:\n    os.setpriority(os.PRIO_PROCESS, 0, 19)\n"
+    f"try:\n    os.setpriority(os.PRIO_PROCESS, 0, {NICE_PLANNER})\n"
     "except (AttributeError, OSError):\n    pass\n"
     "runpy.run_module({module!r}, run_name='__main__', alter_sys=True)\n"
 )
@@ -39,14 +40,10 @@ LOW_PRIORITY_LAUNCH = (
 def raise_priority() -> str:
     """Raise this process (its current and future threads) as far as allowed; say how far."""
     try:
-        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(RT_PRIORITY))
-        got = f"real-time round-robin priority {RT_PRIORITY}"
+        os.setpriority(os.PRIO_PROCESS, 0, NICE_RAISED)
+        got = f"nice {NICE_RAISED}"
     except (AttributeError, OSError):
-        try:
-            os.setpriority(os.PRIO_PROCESS, 0, NICE_RAISED)
-            got = f"nice {NICE_RAISED}"
-        except (AttributeError, OSError):
-            got = "normal priority (raising it is not permitted here)"
+        got = "normal priority (raising it is not permitted here)"
     logger.info("motion process at %s", got)
     return got
 
@@ -76,16 +73,12 @@ def raised_priority() -> Iterator[str]:
 
 
 def lower_priority() -> str:
-    """Lower this process below every normal one (the planner child); say how far."""
+    """Lower this process below the motion process (the planner child); say how far."""
     try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        got = "SCHED_IDLE"
+        if os.getpriority(os.PRIO_PROCESS, 0) < NICE_PLANNER:
+            os.setpriority(os.PRIO_PROCESS, 0, NICE_PLANNER)
+        got = f"nice {os.getpriority(os.PRIO_PROCESS, 0)}"
     except (AttributeError, OSError):
-        got = "normal policy"
-    try:
-        os.setpriority(os.PRIO_PROCESS, 0, 19)
-        got += ", nice 19"
-    except (AttributeError, OSError):
-        pass
+        got = "normal priority"
     logger.info("planner process at %s", got)
     return got

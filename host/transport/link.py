@@ -45,8 +45,9 @@ MASTER_IDS = {
 
 
 def _master_only(can_id: int) -> bool:
-    """RPDO1-4 and SDO request ids: a drive never transmits on them."""
-    return 0x200 <= can_id < 0x580 or 0x600 <= can_id < 0x680
+    """RPDO1-4 (0x200/0x300/0x400/0x500 + node) and SDO request (0x600 + node) ids: a drive
+    never transmits on them (its TPDOs are 0x180/0x280/0x380/0x480 + node)."""
+    return (can_id & 0x780) in (0x200, 0x300, 0x400, 0x500, 0x600) and can_id & 0x7F != 0
 
 
 @dataclass(frozen=True)

@@ -93,3 +93,12 @@ def test_silence_is_told_apart_from_a_busy_receive_thread():
     assert not b.busy(11.0) and b.backlog_s(11.0) == 0.0
     assert b.silence_s(11.0) == pytest.approx(1.0)
     assert b.age_s(None) == math.inf
+
+
+def test_own_echoes_are_dropped_by_id_only_on_ids_a_drive_never_sends():
+    from dockctl.host.transport.link import _master_only
+
+    for base in (0x200, 0x300, 0x400, 0x500, 0x600):  # RPDO1-4, SDO requests
+        assert all(_master_only(base + n) for n in range(1, 128))
+    for base in (0x080, 0x180, 0x280, 0x380, 0x480, 0x580, 0x700):  # EMCY, TPDOs, SDO, NMT EC
+        assert not any(_master_only(base + n) for n in range(1, 128))
