@@ -10,6 +10,7 @@ import math
 from dockctl.host.errors import InputError
 from dockctl.host.planning import Pose
 
+
 def parse_int(text: str, option: str, minimum: int, maximum: int | None = None) -> int:
     """An integer within [minimum, maximum].
 

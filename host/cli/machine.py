@@ -17,10 +17,10 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-
 from dockctl.host.cli.args import parse_choice, parse_float, parse_int, parse_pose
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import InputError, MotionAborted
+from dockctl.host.executor.config import DEFAULT_MACHINE_PATH, load_machine_config
 from dockctl.host.executor.dock import (
     ALGORITHMS,
     POSE_KEYS,
@@ -29,7 +29,6 @@ from dockctl.host.executor.dock import (
     bring_up,
     dock,
 )
-from dockctl.host.executor.config import DEFAULT_MACHINE_PATH, load_machine_config
 from dockctl.host.executor.operations import (
     POSE_AXES,
     home,
@@ -41,7 +40,7 @@ from dockctl.host.executor.operations import (
 )
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose, check_reachable, load_mechanism, load_scenario
-from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH, JOINT_NAMES
+from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH
 from dockctl.host.planning.output import load_plan
 from dockctl.host.recording import (
     EventKind,
@@ -52,6 +51,7 @@ from dockctl.host.recording import (
 )
 from dockctl.host.transport.bus import add_bus_arguments, bus_from_args, open_bus
 from dockctl.host.transport.link import CanLink
+from dockctl.protocol.joints import JOINT_NAMES, JOINTS
 
 logger = logging.getLogger(__name__)
 
@@ -165,8 +165,7 @@ def _bring_up(session: Session, args, want_home: bool) -> None:
 
 
 def _positions_dict(values) -> dict[str, float]:
-    return {f"{n}_{'deg' if n in ('J4', 'J8') else 'mm'}": float(v)
-            for n, v in zip(JOINT_NAMES, values, strict=True)}
+    return {f"{j.name}_{j.unit}": float(v) for j, v in zip(JOINTS, values, strict=True)}
 
 
 class _recording:
@@ -442,8 +441,8 @@ def execute_recording(args, rec) -> dict:
             for i, (t, p) in enumerate(segments):
                 current = np.asarray(s.axes.positions())
                 d = np.abs(current - p[0])
-                tol = np.array([cfg.plan_start_tolerance_deg if j in (3, 7) else
-                                cfg.plan_start_tolerance_mm for j in range(8)])
+                tol = np.array([cfg.plan_start_tolerance_deg if j.unit == "deg" else
+                                cfg.plan_start_tolerance_mm for j in JOINTS])
                 if (d > tol).any():
                     j = int(np.argmax(d - tol))
                     raise InputError(f"segment {i + 1} starts with {JOINT_NAMES[j]} at "

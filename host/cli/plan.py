@@ -14,7 +14,6 @@ import json
 import math
 import sys
 from pathlib import Path
-
 from typing import TYPE_CHECKING
 
 from dockctl.host.errors import InputError
@@ -193,10 +192,9 @@ def run_plan(args: argparse.Namespace) -> int:
 
 def _plan_with_progress(start, goal, mechanism, algorithm, population, iterations, seed,
                         options, weights) -> PlanResult:
+    from dockctl.host.planning.plan import plan
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
-    from dockctl.host.planning.plan import plan
 
     console = Console(stderr=True)
     with Progress(

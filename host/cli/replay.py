@@ -18,7 +18,6 @@ import time
 from typing import Any
 
 import can
-
 from dockctl.host.errors import BusError, InputError
 from dockctl.host.recording import Direction, Recording, read_recording
 from dockctl.host.recording.analysis import check_window, compare, summary, window_mask

@@ -13,13 +13,17 @@ from collections.abc import Callable, Sequence
 from importlib import resources
 
 import canopen
-
+from dockctl.host.devices.configure import SdoAccess, Setting, apply
+from dockctl.host.devices.drive import Feedback, RemoteDrive
+from dockctl.host.errors import BusError, MotionAborted
+from dockctl.host.executor.config import HomingSpec, MachineConfig
+from dockctl.host.transport.clock import wall_time_s
 from dockctl.protocol import objects as od
 from dockctl.protocol.cia402 import (
     CW_NEW_SETPOINT,
     SW_HOMED,
-    SW_HOMING_ERROR,
     SW_HOMING_ATTAINED,
+    SW_HOMING_ERROR,
     SW_SETPOINT_ACKNOWLEDGE,
     SW_TARGET_REACHED,
     Command,
@@ -27,9 +31,9 @@ from dockctl.protocol.cia402 import (
     State,
     state_from_statusword,
 )
-from dockctl.protocol.errors import DecodeError
 from dockctl.protocol.cobid import HOST_NODE_ID
 from dockctl.protocol.emcy import EmcyCode, HomingFailure, describe_emcy
+from dockctl.protocol.errors import DecodeError
 from dockctl.protocol.frames import Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState
 from dockctl.protocol.joints import JOINTS
 from dockctl.protocol.timing import (
@@ -38,12 +42,6 @@ from dockctl.protocol.timing import (
     InterpolationPeriod,
     slots_for,
 )
-
-from dockctl.host.devices.configure import SdoAccess, Setting, apply
-from dockctl.host.devices.drive import Feedback, RemoteDrive
-from dockctl.host.errors import BusError, MotionAborted
-from dockctl.host.executor.config import HomingSpec, MachineConfig
-from dockctl.host.transport.clock import wall_time_s
 
 logger = logging.getLogger(__name__)
 

@@ -18,10 +18,8 @@ import time
 from dataclasses import dataclass
 
 import canopen
-
-from dockctl.protocol.joints import Joint
-
 from dockctl.host.errors import BusError
+from dockctl.protocol.joints import Joint
 
 
 @dataclass(frozen=True)

@@ -13,16 +13,22 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from dockctl.host.errors import BusError
+from dockctl.host.transport.link import CanLink
 from dockctl.protocol.cia402 import SW_HOMED, OpMode, State, state_from_statusword
 from dockctl.protocol.cobid import Function, cob_id
 from dockctl.protocol.emcy import EmcyCode
 from dockctl.protocol.errors import DecodeError
 from dockctl.protocol.frames import Emcy, Heartbeat, NmtState
-from dockctl.protocol.pdo import ControlPdo, FeedbackPdo, SetpointFlags, SetpointPdo, StatusPdo, TargetPdo
+from dockctl.protocol.pdo import (
+    ControlPdo,
+    FeedbackPdo,
+    SetpointFlags,
+    SetpointPdo,
+    StatusPdo,
+    TargetPdo,
+)
 from dockctl.protocol.scaling import AxisScaling
-
-from dockctl.host.errors import BusError
-from dockctl.host.transport.link import CanLink
 
 logger = logging.getLogger(__name__)
 

@@ -11,11 +11,10 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from dockctl.protocol.cia402 import HomingMethod
-from dockctl.protocol.timing import SUPPORTED_PERIODS_US
-
 from dockctl.host.planning._yaml import Section, load_yaml_mapping
-from dockctl.host.planning.mechanism import JOINT_NAMES
+from dockctl.protocol.cia402 import HomingMethod
+from dockctl.protocol.joints import JOINT_NAMES, JOINTS
+from dockctl.protocol.timing import SUPPORTED_PERIODS_US
 
 DEFAULT_MACHINE_PATH = Path(__file__).resolve().parents[2] / "configs" / "machine.yaml"
 #: Virtual drive configuration the embedded backend starts with (segment rigid, un-homed).
@@ -188,9 +187,10 @@ def load_machine_config(path: str | Path = DEFAULT_MACHINE_PATH) -> MachineConfi
     if segment_mounted:
         for g in sequence:
             for j in g:
-                if (j + 4) % 8 not in g:
+                pair = JOINTS[j].pair
+                if JOINT_NAMES.index(pair) not in g:
                     raise h.error("sequence", f"with segment_mounted, {JOINT_NAMES[j]} must home "
-                                  f"together with {JOINT_NAMES[(j + 4) % 8]}")
+                                  f"together with {pair}")
     specs = []
     joints = h.section("joints")
     for name in JOINT_NAMES:

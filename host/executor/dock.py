@@ -17,7 +17,6 @@ from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 
 import numpy as np
-
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import InputError, MotionAborted
 from dockctl.host.executor.operations import (
@@ -31,10 +30,10 @@ from dockctl.host.executor.operations import (
 from dockctl.host.executor.planner_process import plan_in_subprocess
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose
-from dockctl.host.planning.mechanism import JOINT_NAMES
 from dockctl.host.planning.output import plan_document
 from dockctl.host.planning.problem import PlannerOptions
 from dockctl.host.recording import EventKind
+from dockctl.protocol.joints import JOINTS
 
 MIN_MOVE_MM = 0.01
 MIN_MOVE_DEG = 0.001
@@ -100,13 +99,12 @@ class DockSummary:
     receive_backlog_p99_s: float
 
     def to_json(self) -> dict:
-        units = ["deg" if n in ("J4", "J8") else "mm" for n in JOINT_NAMES]
         return {
             "total_time_s": self.total_time_s,
             "planned_time_s": self.planned_time_s,
             "wall_time_s": self.wall_time_s,
-            "max_following_error": {f"{n}_{u}": v for n, u, v in
-                                    zip(JOINT_NAMES, units, self.max_following, strict=True)},
+            "max_following_error": {f"{j.name}_{j.unit}": v for j, v in
+                                    zip(JOINTS, self.max_following, strict=True)},
             "max_support_span_error_mm": self.max_span_error_mm,
             "final_pose": dict(zip(POSE_KEYS, self.final_pose, strict=True)),
             "final_pose_error": dict(zip(POSE_KEYS, self.final_pose_error, strict=True)),

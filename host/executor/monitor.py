@@ -23,12 +23,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
-from dockctl.protocol.cia402 import SW_INTERNAL_LIMIT_ACTIVE
-from dockctl.protocol.emcy import EmcyCode, describe_emcy
-from dockctl.protocol.frames import Emcy
-from dockctl.protocol.timing import unwrap_slot
-
 from dockctl.host.devices.drive import Feedback, RemoteDrive
 from dockctl.host.executor.clock import SendCounter, StreamClock
 from dockctl.host.executor.safety import Safety
@@ -36,6 +30,10 @@ from dockctl.host.planning.kinematics import forward
 from dockctl.host.planning.mechanism import JOINT_NAMES, Mechanism
 from dockctl.host.recording import EventKind, NullRecorder
 from dockctl.host.transport.clock import BusClock, wall_time_s
+from dockctl.protocol.cia402 import SW_INTERNAL_LIMIT_ACTIVE
+from dockctl.protocol.emcy import EmcyCode, describe_emcy
+from dockctl.protocol.frames import Emcy
+from dockctl.protocol.timing import unwrap_slot
 
 logger = logging.getLogger(__name__)
 

@@ -14,21 +14,20 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, Trajectory as RuckigTrajectory
-
-
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import InputError, MotionAborted
 from dockctl.host.executor.session import Session, motion_guard
 from dockctl.host.executor.stream import SCENE_PERIOD_S, Stream, StreamResult, record_pose
 from dockctl.host.planning import Pose, check_reachable, forward, inverse
-from dockctl.host.planning.mechanism import JOINT_NAMES
 from dockctl.host.recording import EventKind
+from dockctl.protocol.joints import JOINT_NAMES, JOINTS
+from ruckig import InputParameter, Result, Ruckig
+from ruckig import Trajectory as RuckigTrajectory
 
 logger = logging.getLogger(__name__)
 
 POSE_AXES = {"x": 0, "y": 1, "z": 2, "yaw": 3, "pitch": 4, "roll": 5}
-PAIRS = {j: (j + 4) % 8 for j in range(8)}
+PAIRS = {j.index: JOINT_NAMES.index(j.pair) for j in JOINTS}
 ZERO_MOVE_TIMEOUT_S = 30.0
 
 

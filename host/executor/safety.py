@@ -14,11 +14,10 @@ import threading
 import time
 from dataclasses import dataclass
 
-from dockctl.protocol.frames import ESTOP
-
 from dockctl.host.devices.state import Machine
 from dockctl.host.recording import EventKind, NullRecorder
 from dockctl.host.transport.clock import wall_time_s
+from dockctl.protocol.frames import ESTOP
 
 logger = logging.getLogger(__name__)
 

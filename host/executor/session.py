@@ -11,14 +11,10 @@ from __future__ import annotations
 import logging
 import signal
 import time
-from contextlib import contextmanager
 from collections.abc import Iterator
+from contextlib import contextmanager
 
 import can
-
-from dockctl.protocol.cia402 import Command, OpMode, State
-from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
-
 from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.state import Machine, MachineState, StateChange
 from dockctl.host.errors import BusError, MotionAborted
@@ -30,6 +26,8 @@ from dockctl.host.recording import Direction, EventKind, NullRecorder
 from dockctl.host.transport.bus import BusConfig, load_embedded_backend, open_bus
 from dockctl.host.transport.clock import wall_time_s
 from dockctl.host.transport.link import CanLink
+from dockctl.protocol.cia402 import Command, OpMode, State
+from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
 
 logger = logging.getLogger(__name__)
 

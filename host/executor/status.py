@@ -17,14 +17,12 @@ import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
-
-from dockctl.protocol.cia402 import SW_HOMED
-from dockctl.protocol.emcy import EmcyCode, describe_emcy
-
 from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.drive import RemoteDrive
 from dockctl.host.planning.kinematics import forward
 from dockctl.host.planning.mechanism import Mechanism
+from dockctl.protocol.cia402 import SW_HOMED
+from dockctl.protocol.emcy import EmcyCode, describe_emcy
 
 #: How long a passive status listens: more than one TPDO2 keep-alive (100 ms) and three
 #: heartbeat periods of the drives (100 ms).

@@ -20,11 +20,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-
-from dockctl.protocol.cia402 import SW_IP_MODE_ACTIVE, SW_TARGET_REACHED, Command, OpMode
-from dockctl.protocol.frames import Sync
-from dockctl.protocol.timing import DEFAULT_SYNC_CYCLE_US, slots_for, sync_counter_after
-
 from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import InputError, MotionAborted
@@ -35,6 +30,9 @@ from dockctl.host.planning.kinematics import forward, zero_support_points_mm
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import EventKind
 from dockctl.host.transport.clock import wall_time_s
+from dockctl.protocol.cia402 import SW_IP_MODE_ACTIVE, SW_TARGET_REACHED, Command, OpMode
+from dockctl.protocol.frames import Sync
+from dockctl.protocol.timing import DEFAULT_SYNC_CYCLE_US, slots_for, sync_counter_after
 
 logger = logging.getLogger(__name__)
 

@@ -16,7 +16,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-
 from dockctl.host.errors import InputError
 from dockctl.host.fitting.errors import AlignmentFault
 from dockctl.host.fitting.fit import FitOptions, fit_measurement

@@ -13,7 +13,6 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-
 from dockctl.host.fitting.errors import FitError
 from dockctl.host.fitting.measurement import Measurement, Point
 from dockctl.host.fitting.results import FitResult, GroupFit, PointResidual

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.fitting.textfiles import MAX_COORD_MM, precheck_yaml, read_point_csv
 from dockctl.host.planning._yaml import Section, load_yaml_mapping

@@ -14,10 +14,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
 from dockctl.host.fitting.errors import FitError
 from dockctl.host.planning.pose import Pose
+from scipy.spatial.transform import Rotation
 
 EULER_SEQUENCE = "ZYX"
 """scipy's name of R = Rz(alpha) Ry(beta) Rx(gamma) (intrinsic z, then y', then x'')."""

@@ -24,7 +24,11 @@ from dockctl.host.optimise.base import (
     run,
 )
 from dockctl.host.optimise.lcssa import LevyCauchySalpSwarm
-from dockctl.host.optimise.selection import DEFAULT_WEIGHTS, average_optimal_index, normalised_scores
+from dockctl.host.optimise.selection import (
+    DEFAULT_WEIGHTS,
+    average_optimal_index,
+    normalised_scores,
+)
 from dockctl.host.optimise.ssa import SalpSwarm
 
 

@@ -16,7 +16,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-
 from dockctl.host.optimise.archive import Archive
 
 EvaluateFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]

@@ -39,7 +39,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from dockctl.host.optimise.archive import constraint_violation, dominates
 from dockctl.host.optimise.base import Algorithm
 from dockctl.host.optimise.ssa import c1_coefficient, follow_chain

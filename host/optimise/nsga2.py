@@ -9,10 +9,9 @@ also goes into the shared bounded archive, so all three algorithms return the sa
 from __future__ import annotations
 
 import numpy as np
+from dockctl.host.optimise.base import Algorithm, CountingProblem
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.problem import Problem
-
-from dockctl.host.optimise.base import Algorithm, CountingProblem
 
 
 class _PymooProblem(Problem):

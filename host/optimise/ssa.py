@@ -18,7 +18,6 @@ Symbols (Mirjalili et al., Adv. Eng. Softw. 114 (2017), eqs. 3.1–3.4, and the 
 from __future__ import annotations
 
 import numpy as np
-
 from dockctl.host.optimise.base import Algorithm
 
 

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-
 from dockctl.host.errors import ConfigError
 
 

@@ -16,10 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, Trajectory
-
 from dockctl.host.errors import PlanningError, ReachError
 from dockctl.host.planning.mechanism import JOINT_NAMES, JOINT_UNITS
+from ruckig import InputParameter, Result, Ruckig, Trajectory
 
 #: Tolerance on the position extrema of a time-optimal profile (mm or deg).
 POSITION_TOLERANCE = 1e-9

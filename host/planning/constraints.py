@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-
 from dockctl.host.errors import InputError, PlanningError, ReachError
 from dockctl.host.planning.mechanism import JOINT_NAMES
 from dockctl.host.planning.trajectory import Trajectory

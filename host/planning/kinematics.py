@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from dockctl.host.errors import ReachError
 from dockctl.host.planning.mechanism import JOINT_NAMES, Mechanism
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 import enum
 
 import numpy as np
-
 from dockctl.host.planning.kinematics import DEG
 
 

@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-
 from dockctl.host.errors import InputError
 from dockctl.host.planning.mechanism import JOINT_NAMES, JOINT_UNITS
 from dockctl.host.planning.pose import POSE_FIELDS, Pose

@@ -17,7 +17,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
 from dockctl.host.errors import InputError, PlanningError, ReachError
 from dockctl.host.optimise import (
     DEFAULT_ITERATIONS,

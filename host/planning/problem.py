@@ -21,16 +21,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pymoo.core.problem import Problem
-from threadpoolctl import ThreadpoolController
-
 from dockctl.host.errors import InputError
 from dockctl.host.planning import bspline
 from dockctl.host.planning.kinematics import check_move_reachable, joint_jets_packed
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.planning.objectives import Difficulty, jerk_max, n_act_jacobian, stroke_usage
 from dockctl.host.planning.pose import Pose
-from dockctl.host.planning.trajectory import DEFAULT_N_FREE, Layout, Trajectory, control_points, decode
+from dockctl.host.planning.trajectory import (
+    DEFAULT_N_FREE,
+    Layout,
+    Trajectory,
+    control_points,
+    decode,
+)
+from pymoo.core.problem import Problem
+from threadpoolctl import ThreadpoolController
 
 _THREADPOOLS = ThreadpoolController()
 """One BLAS thread inside the evaluator: its only matrix product is small, and idle OpenBLAS

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from dockctl.host.errors import InputError
 from dockctl.host.planning import bspline
 from dockctl.host.planning.kinematics import inverse_jets

@@ -16,7 +16,6 @@ from collections import Counter
 from typing import Any
 
 import numpy as np
-
 from dockctl.host.recording.channels import JOINT_FIELDS
 from dockctl.host.recording.errors import RecordingError
 from dockctl.host.recording.reader import RecordedEvent, Recording

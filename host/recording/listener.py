@@ -11,7 +11,6 @@ from __future__ import annotations
 import time
 
 import can
-
 from dockctl.host.recording.channels import Direction
 from dockctl.host.recording.writer import Recorder
 

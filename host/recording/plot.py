@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from dockctl.host.recording.analysis import motion_start_host_s, tracking, window_mask
 from dockctl.host.recording.channels import JOINT_FIELDS
 from dockctl.host.recording.errors import RecordingError

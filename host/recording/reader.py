@@ -17,13 +17,12 @@ from typing import Any
 
 import can
 import numpy as np
-from mcap.exceptions import InvalidMagic, McapError
-from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
-
 from dockctl.host.recording import channels as ch
 from dockctl.host.recording.chunks import chunk_records
 from dockctl.host.recording.errors import RecordingError
+from mcap.exceptions import InvalidMagic, McapError
+from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 
 try:  # chunk decompression errors are not McapErrors
     from zstandard import ZstdError

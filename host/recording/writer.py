@@ -29,13 +29,12 @@ from pathlib import Path
 from typing import Any
 
 import can
-from mcap.writer import CompressionType, Writer
-
 from dockctl.host.recording import channels as ch
 from dockctl.host.recording import encode as enc
 from dockctl.host.recording.errors import RecordingError
 from dockctl.host.recording.metadata import RecordingMetadata
 from dockctl.host.recording.scene import scene_update
+from mcap.writer import CompressionType, Writer
 
 logger = logging.getLogger(__name__)
 

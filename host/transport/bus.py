@@ -21,7 +21,6 @@ from typing import Any
 
 import can
 from can import util
-
 from dockctl.host.errors import BusError, InputError
 
 logger = logging.getLogger(__name__)

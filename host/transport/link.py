@@ -25,11 +25,9 @@ from dataclasses import dataclass
 
 import can
 import canopen
-
-from dockctl.protocol.cobid import HOST_NODE_ID, Function, cob_id
-
 from dockctl.host.errors import BusError
 from dockctl.host.transport.clock import BusClock, wall_time_s
+from dockctl.protocol.cobid import HOST_NODE_ID, Function, cob_id
 
 logger = logging.getLogger(__name__)
 
