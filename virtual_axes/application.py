@@ -98,13 +98,21 @@ class Cia402Application(OperatingModes):
         """0x60F4 in counts: position demand minus position actual."""
         return round(self.demand) - self.position_actual
 
+    _statusword_state: State | None = None
+    _statusword_base = 0
+
     @property
     def statusword(self) -> int:
         """0x6041 (docs/protocol.md §6): state bits, voltage, remote, homed, mode bits."""
         state = self.sm.state
-        word = STATE_STATUSWORD_BITS[state] | SW_REMOTE
-        if state in _VOLTAGE_ON:
-            word |= SW_VOLTAGE_ENABLED
+        if state is not self._statusword_state:
+            # the state's bits, worked out when the state changes (enum keys hash in Python)
+            word = STATE_STATUSWORD_BITS[state] | SW_REMOTE
+            if state in _VOLTAGE_ON:
+                word |= SW_VOLTAGE_ENABLED
+            self._statusword_base = word
+            self._statusword_state = state
+        word = self._statusword_base
         if self.homed:
             word |= SW_HOMED
         if self.internal_limit:

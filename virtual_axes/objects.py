@@ -113,6 +113,8 @@ class CompiledPdo:
         codec: ``struct.Struct`` of the frame.
         getter: ``itemgetter`` of ``keys`` on the value dict (TPDO packing).
         process_values: carries a continuously changing value (timer-driven only).
+        live_keys: the mapped keys that are live objects (read from the drive's state).
+        live_items: ``(key, getter)`` of each live key, for the tick.
     """
 
     number: int
@@ -126,6 +128,7 @@ class CompiledPdo:
     getter: Callable
     process_values: bool = False
     live_keys: tuple[Key, ...] = ()
+    live_items: tuple[tuple[Key, Callable], ...] = ()
 
     def pack(self, values: dict) -> bytes:
         got = self.getter(values)

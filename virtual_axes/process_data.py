@@ -8,6 +8,7 @@ own live objects, so the drive tick stays cheap.
 from __future__ import annotations
 
 import logging
+import operator
 import struct
 from collections.abc import Callable
 from typing import Any
@@ -75,14 +76,15 @@ def _digital_inputs(drive: Any) -> int:
 
 
 _I32 = (-(2**31), 2**31 - 1)
-#: how each live object is read from the drive's state
+#: how each live object is read from the drive's state (``_value_``, the member's plain
+#: attribute, not ``.value``: the enum property costs a Python call on every tick)
 _LIVE_GETTERS: dict[tuple[int, int], Callable[[Any], int]] = {
-    K_STATUSWORD: lambda d: d.statusword,
-    K_MODES_DISPLAY: lambda d: d.mode.value,
+    K_STATUSWORD: operator.attrgetter("statusword"),
+    K_MODES_DISPLAY: operator.attrgetter("mode._value_"),
     K_POSITION_ACTUAL: lambda d: d.physics.raw_counts + d.offset_counts,
-    K_VELOCITY_ACTUAL: lambda d: d.velocity_actual,
-    K_FOLLOWING_ERROR: lambda d: d.following_error,
-    K_ERROR_CODE: lambda d: d.error_code.value,
+    K_VELOCITY_ACTUAL: operator.attrgetter("velocity_actual"),
+    K_FOLLOWING_ERROR: operator.attrgetter("following_error"),
+    K_ERROR_CODE: operator.attrgetter("error_code._value_"),
     K_ERROR_REGISTER: lambda d: ERROR_REGISTER[d.error_code],
     K_PERIOD_COUNTER: lambda d: d.ip.period_counter & 0xFFFF,
     K_DRIVE_CLOCK: lambda d: (d.drive_ticks * d.tick_us) & 0xFFFF_FFFF,
@@ -190,6 +192,7 @@ class ProcessData:
                     continue
                 pdo.process_values = bool(_PROCESS_VALUES.intersection(pdo.keys))
                 pdo.live_keys = tuple(k for k in pdo.keys if k in _LIVE_GETTERS)
+                pdo.live_items = tuple((k, _LIVE_GETTERS[k]) for k in pdo.live_keys)
                 if is_rpdo:
                     self.rpdos[pdo.cob_id] = pdo
                 else:
@@ -206,16 +209,36 @@ class ProcessData:
         self._pdo_sent_tick[pdo.number] = self.drive_ticks
         self._send(pdo.cob_id, data)
 
+    _tpdo_plan: tuple[list, tuple, tuple] = ([], (), ())
+
+    def _tpdo_schedule(self) -> tuple[list, tuple, tuple]:
+        """``(tpdos, timer, change)`` for the current ``self.tpdos`` list: the event-timer
+        TPDOs with their period in ticks and the send-on-change TPDOs, worked out once per
+        compiled set (not on every tick)."""
+        plan = self._tpdo_plan
+        if plan[0] is not self.tpdos:
+            timer = tuple(
+                (pdo, max(1, pdo.event_timer_ms * 1000 // self.tick_us))
+                for pdo in self.tpdos
+                if pdo.transmission_type >= 254 and pdo.event_timer_ms
+            )
+            change = tuple(
+                pdo
+                for pdo in self.tpdos
+                if pdo.transmission_type >= 254 and not pdo.process_values
+            )
+            plan = self._tpdo_plan = (self.tpdos, timer, change)
+        return plan
+
     def _timer_pdos(self) -> None:
         """Event-driven TPDOs (type 254/255) with an event timer, every 0x18xx:05 ms of the
         drive clock, phased to the stream's start SYNC (docs/protocol.md §5)."""
         phase = self.ip.ticks_since_phase
-        for pdo in self.tpdos:
-            if pdo.transmission_type < 254 or not pdo.event_timer_ms:
-                continue
-            period_ticks = max(1, pdo.event_timer_ms * 1000 // self.tick_us)
+        for pdo, period_ticks in self._tpdo_schedule()[1]:
             if phase % period_ticks == 0:
-                self._refresh_live(pdo.live_keys)
+                values = self.values
+                for key, get in pdo.live_items:
+                    values[key] = get(self)
                 self._send_pdo(pdo)
 
     def _change_pdos(self) -> None:
@@ -223,15 +246,20 @@ class ProcessData:
         also sent as soon as their data change: after every tick and every received frame,
         within the inhibit time 0x18xx:03 (TPDO2, docs/protocol.md §5)."""
         now = self.drive_ticks
-        for pdo in self.tpdos:
-            if pdo.transmission_type < 254 or pdo.process_values:
-                continue
+        values = self.values
+        sent = self._pdo_sent
+        for pdo in self._tpdo_schedule()[2]:
             if pdo.inhibit_100us:
                 last = self._pdo_sent_tick.get(pdo.number)
                 if last is not None and (now - last) * self.tick_us < pdo.inhibit_100us * 100:
                     continue
-            self._refresh_live(pdo.live_keys)
-            self._send_pdo(pdo, only_if_changed=True)
+            for key, get in pdo.live_items:
+                values[key] = get(self)
+            data = pdo.pack(values)
+            if sent.get(pdo.number) != data:
+                sent[pdo.number] = data
+                self._pdo_sent_tick[pdo.number] = now
+                self._send(pdo.cob_id, data)
 
     # ================================================================= EMCY
     def _emcy(self, code: EmcyCode, detail: int = 0, slot: int | None = None) -> None:

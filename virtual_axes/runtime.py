@@ -23,6 +23,7 @@ processes the pending frames and advances exactly ``ticks`` drive ticks.
 
 from __future__ import annotations
 
+import copy
 import heapq
 import logging
 import os
@@ -44,6 +45,34 @@ Handler = Callable[[int, bytes, float], None]
 #: starved) resynchronises the clock instead of catching up; shorter stalls are caught up so
 #: the drive clock stays with the host's.
 MAX_CATCH_UP_TICKS = 5000
+
+
+class _DriveFrame(can.Message):
+    """A frame the drives send: a ``can.Message`` that copies cheaply.
+
+    python-can's ``VirtualBus.send`` deep-copies every message once per receiver, and
+    ``Message.__deepcopy__`` copies the ``bytearray`` payload through ``copy._reconstruct``
+    (about 20 µs of the 25 µs a frame cost here, measured with benchmarks/bench_tick.py). This
+    copy is the same ``can.Message`` field for field, its payload rebuilt from ``bytes``.
+    """
+
+    __slots__ = ()
+
+    def __deepcopy__(self, memo: dict | None) -> can.Message:
+        return can.Message(
+            timestamp=self.timestamp,
+            arbitration_id=self.arbitration_id,
+            is_extended_id=self.is_extended_id,
+            is_remote_frame=self.is_remote_frame,
+            is_error_frame=self.is_error_frame,
+            channel=copy.deepcopy(self.channel, memo),
+            dlc=self.dlc,
+            data=bytes(self.data),
+            is_fd=self.is_fd,
+            is_rx=self.is_rx,
+            bitrate_switch=self.bitrate_switch,
+            error_state_indicator=self.error_state_indicator,
+        )
 
 
 class Hosted(Protocol):
@@ -157,7 +186,7 @@ class DriveLoop:
     def send(self, can_id: int, data: bytes) -> None:
         """Put one classical CAN frame on the bus (called by the drives, in the loop)."""
         try:
-            self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
+            self.bus.send(_DriveFrame(arbitration_id=can_id, data=data, is_extended_id=False))
             self._frames_sent += 1
         except (can.CanError, OSError) as err:
             self._send_errors += 1
