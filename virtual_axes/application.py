@@ -51,6 +51,8 @@ _ABORT_CODES = (EmcyCode.NETWORK_ESTOP, EmcyCode.HOST_HEARTBEAT_LOST)
 _UNHOMING = (EmcyCode.MOTOR_BLOCKED, EmcyCode.ENCODER_GLITCH)
 K_CONTROLWORD = (od.CONTROLWORD, 0)
 K_TARGET = (od.TARGET_POSITION, 0)
+K_FOLLOWING_ERROR_WINDOW = (od.FOLLOWING_ERROR_WINDOW, 0)
+K_FOLLOWING_ERROR_TIME_OUT = (od.FOLLOWING_ERROR_TIME_OUT, 0)
 
 
 def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
@@ -351,10 +353,10 @@ class Cia402Application(OperatingModes):
             self.fault(EmcyCode.MOTOR_BLOCKED)
             return
         error = self.demand - (raw + self.offset_counts)
-        window = _int(self.values, (od.FOLLOWING_ERROR_WINDOW, 0), 0xFFFF_FFFF)
+        window = _int(self.values, K_FOLLOWING_ERROR_WINDOW, 0xFFFF_FFFF)
         if window != 0xFFFF_FFFF and abs(error) > window:
             self.fe_ticks += 1
-            timeout_ms = _int(self.values, (od.FOLLOWING_ERROR_TIME_OUT, 0))
+            timeout_ms = _int(self.values, K_FOLLOWING_ERROR_TIME_OUT)
             if self.fe_ticks * self.tick_us > timeout_ms * 1000:
                 self.fault(EmcyCode.FOLLOWING_ERROR)
                 return

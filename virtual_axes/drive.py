@@ -52,6 +52,9 @@ from dockctl.virtual_axes.ramp import brake
 logger = logging.getLogger(__name__)
 
 _NUMERIC = frozenset(NUMBER_TYPES)
+#: the motor is energised and follows the demand (StateMachine.power_enabled, as a tuple for
+#: the tick: identity comparisons, no enum hashing)
+_POWERED = (State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE, State.FAULT_REACTION_ACTIVE)
 _ABORT_COMMANDS = {
     NmtCommandSpecifier.STOP.value,
     NmtCommandSpecifier.ENTER_PRE_OPERATIONAL.value,
@@ -381,7 +384,7 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
             )
             physics.tick(self.demand - self.offset_counts)
             self.ramp_down = not stopped
-        elif self.sm.power_enabled:
+        elif self.sm.state in _POWERED:
             self.ramp_down = False
             physics.tick(self.demand - self.offset_counts)
         else:  # de-energised: the motor makes no steps (whatever the sensor says), the demand

@@ -23,6 +23,7 @@ from dockctl.virtual_axes.ramp import approach, brake
 _HOMING_METHODS = {m.value: m for m in HomingMethod}
 K_CONTROLWORD = (od.CONTROLWORD, 0)
 K_TARGET = (od.TARGET_POSITION, 0)
+K_PROFILE_DECELERATION = (od.PROFILE_DECELERATION, 0)
 
 
 def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
@@ -66,12 +67,16 @@ class OperatingModes:
 
     def _tick_profile_position(self) -> None:
         v = self.values
-        decel = float(max(1, _int(v, (od.PROFILE_DECELERATION, 0))))
         if self.pp_target is None or v.get(K_CONTROLWORD, 0) & CW_HALT:
+            if self.demand_velocity == 0.0:  # standing: brake() would change nothing
+                self.demand_velocity = 0.0
+                return
+            decel = float(max(1, _int(v, K_PROFILE_DECELERATION)))
             self.demand, self.demand_velocity, _ = brake(
                 self.demand, self.demand_velocity, decel, self.tick_s
             )
             return
+        decel = float(max(1, _int(v, K_PROFILE_DECELERATION)))
         vmax = float(_int(v, (od.PROFILE_VELOCITY, 0)))
         limit = _int(v, (od.MAX_PROFILE_VELOCITY, 0))
         if limit:

@@ -135,6 +135,13 @@ class AxisPhysics:
             self._belief_steps + (demand_raw_counts - self._belief_counts) * self.steps_per_count
         )
         motor = self.motor_steps_f
+        if target == motor:  # at rest on the demand: no step, what the general case gives
+            self.motor_velocity_steps_s = 0.0
+            if self.glitch_ticks:
+                self._update_sensors()
+            if self.stall_ticks or self.glitch_ticks:
+                self._count_glitch()
+            return
         delta = (target - motor) * self._lag_gain
         if abs(target - motor) < 1.0:
             delta = target - motor  # settle onto the last microstep

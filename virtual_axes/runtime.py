@@ -250,8 +250,10 @@ class DriveLoop:
             ticks = self.drive_ticks
             for drive in drives:
                 drive.tick(ticks)
-        if any(d.routes_changed for d in drives):
-            self._rebuild_routes()
+        for drive in drives:
+            if drive.routes_changed:
+                self._rebuild_routes()
+                break
 
     def step(self, ticks: int = 1) -> None:
         """Manual clock: process pending frames, then advance ``ticks`` drive ticks, one by one
