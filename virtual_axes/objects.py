@@ -115,6 +115,10 @@ class CompiledPdo:
         process_values: carries a continuously changing value (timer-driven only).
         live_keys: the mapped keys that are live objects (read from the drive's state).
         live_items: ``(key, getter)`` of each live key, for the tick.
+        read_live, read_other: read what the PDO's bytes depend on (its live values from the
+            drive, its other values from the object values), for send-on-change.
+        checked, checked_sent: what ``read_*`` gave at the last send-on-change check, and the
+            bytes last sent then (the check is skipped while both are unchanged).
     """
 
     number: int
@@ -129,6 +133,10 @@ class CompiledPdo:
     process_values: bool = False
     live_keys: tuple[Key, ...] = ()
     live_items: tuple[tuple[Key, Callable], ...] = ()
+    read_live: Callable | None = None
+    read_other: Callable | None = None
+    checked: object = None
+    checked_sent: bytes | None = None
 
     def pack(self, values: dict) -> bytes:
         got = self.getter(values)

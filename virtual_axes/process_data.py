@@ -76,15 +76,19 @@ def _digital_inputs(drive: Any) -> int:
 
 
 _I32 = (-(2**31), 2**31 - 1)
-#: how each live object is read from the drive's state (``_value_``, the member's plain
-#: attribute, not ``.value``: the enum property costs a Python call on every tick)
+#: live objects that are attributes of the drive (``_value_``, the member's plain attribute,
+#: not ``.value``: the enum property costs a Python call on every tick)
+_LIVE_ATTRIBUTES = {
+    K_STATUSWORD: "statusword",
+    K_MODES_DISPLAY: "mode._value_",
+    K_VELOCITY_ACTUAL: "velocity_actual",
+    K_FOLLOWING_ERROR: "following_error",
+    K_ERROR_CODE: "error_code._value_",
+}
+#: how each live object is read from the drive's state
 _LIVE_GETTERS: dict[tuple[int, int], Callable[[Any], int]] = {
-    K_STATUSWORD: operator.attrgetter("statusword"),
-    K_MODES_DISPLAY: operator.attrgetter("mode._value_"),
+    **{key: operator.attrgetter(name) for key, name in _LIVE_ATTRIBUTES.items()},
     K_POSITION_ACTUAL: lambda d: d.physics.raw_counts + d.offset_counts,
-    K_VELOCITY_ACTUAL: operator.attrgetter("velocity_actual"),
-    K_FOLLOWING_ERROR: operator.attrgetter("following_error"),
-    K_ERROR_CODE: operator.attrgetter("error_code._value_"),
     K_ERROR_REGISTER: lambda d: ERROR_REGISTER[d.error_code],
     K_PERIOD_COUNTER: lambda d: d.ip.period_counter & 0xFFFF,
     K_DRIVE_CLOCK: lambda d: (d.drive_ticks * d.tick_us) & 0xFFFF_FFFF,
@@ -98,6 +102,28 @@ _LIVE_GETTERS: dict[tuple[int, int], Callable[[Any], int]] = {
     ),
     (od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_POSITION): lambda d: len(d.ip.queue),
 }
+
+
+def _change_readers(keys: tuple) -> tuple[Callable[[Any], Any], Callable[[dict], Any] | None]:
+    """What a TPDO's bytes are a function of: ``(live, other)``, its live values read from
+    the drive (one ``attrgetter`` where they are all attributes) and its other mapped values
+    read from the object values (``None`` if it has none)."""
+    live = [k for k in keys if k in _LIVE_GETTERS]
+    other = [k for k in keys if k not in _LIVE_GETTERS]
+    if all(k in _LIVE_ATTRIBUTES for k in live):
+        read_live = operator.attrgetter(*(_LIVE_ATTRIBUTES[k] for k in live)) if live else None
+    else:
+        getters = tuple(_LIVE_GETTERS[k] for k in live)
+
+        def read_live(drive: Any) -> tuple:
+            return tuple(get(drive) for get in getters)
+
+    if read_live is None:
+
+        def read_live(drive: Any) -> tuple:
+            return ()
+
+    return read_live, operator.itemgetter(*other) if other else None
 
 
 def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
@@ -193,6 +219,7 @@ class ProcessData:
                 pdo.process_values = bool(_PROCESS_VALUES.intersection(pdo.keys))
                 pdo.live_keys = tuple(k for k in pdo.keys if k in _LIVE_GETTERS)
                 pdo.live_items = tuple((k, _LIVE_GETTERS[k]) for k in pdo.live_keys)
+                pdo.read_live, pdo.read_other = _change_readers(pdo.keys)
                 if is_rpdo:
                     self.rpdos[pdo.cob_id] = pdo
                 else:
@@ -253,13 +280,23 @@ class ProcessData:
                 last = self._pdo_sent_tick.get(pdo.number)
                 if last is not None and (now - last) * self.tick_us < pdo.inhibit_100us * 100:
                     continue
+            # the bytes are a function of these values: if they and the last bytes sent are
+            # what the previous check saw, packing would give those bytes again (no send)
+            state = pdo.read_live(self)
+            if pdo.read_other is not None:
+                state = (state, pdo.read_other(values))
+            last_sent = sent.get(pdo.number)
+            if last_sent is not None and last_sent is pdo.checked_sent and state == pdo.checked:
+                continue
             for key, get in pdo.live_items:
                 values[key] = get(self)
             data = pdo.pack(values)
-            if sent.get(pdo.number) != data:
+            if last_sent != data:
                 sent[pdo.number] = data
                 self._pdo_sent_tick[pdo.number] = now
                 self._send(pdo.cob_id, data)
+            pdo.checked = state
+            pdo.checked_sent = sent[pdo.number]
 
     # ================================================================= EMCY
     def _emcy(self, code: EmcyCode, detail: int = 0, slot: int | None = None) -> None:
