@@ -3,9 +3,10 @@
 Eight drives (``DriveSet``, ``clock="manual"``) and a raw-frame master on one python-can
 ``virtual`` channel. For each scenario the drives are brought into a state, then
 ``DriveSet.step(1)`` is timed (``time.thread_time``: CPU of this thread only) over
-``--ticks`` drive ticks, in blocks; the master's own sending and receiving is outside the
-timed blocks. Reported per scenario: CPU µs per drive tick for all eight drives (median and
-best block), frames the drives sent per tick.
+``--ticks`` drive ticks, in blocks of 100 ticks; the master's own sending and receiving is
+outside the timed blocks. Reported per scenario: CPU µs per drive tick for all eight drives
+(median and best block: on a shared machine the best block is the least disturbed one), frames
+the drives sent per tick.
 
 Scenarios:
 
@@ -49,7 +50,7 @@ from dockctl.protocol.timing import InterpolationPeriod
 from dockctl.virtual_axes.drive_set import DriveSet
 
 NODES = tuple(range(1, 9))
-BLOCK_TICKS = 500
+BLOCK_TICKS = 100  # a whole number of every period in the scenarios (4, 10, 50, 100 ticks)
 
 
 class Rig:
