@@ -18,12 +18,17 @@ Scenarios:
 - ``homing``: mode 6, method 19 (home switch) at a search speed slow enough that the search
   runs through the whole measurement.
 
+``--opcodes`` instead counts the Python bytecode instructions executed per drive tick
+(``sys.settrace`` with opcode events, over 400 ticks): slow, but the same on a quiet and on
+a loaded machine, so two versions of the code compare exactly (C functions such as
+``struct.pack`` count as one call instruction).
+
 ``--trace FILE`` instead runs every scenario once, collecting after every tick, and writes
 every frame the drives sent as ``scenario tick cob-id data`` lines: the wire output of the
 drives, to compare byte for byte between two versions of the code (``diff``).
 
 Run: ``.venv/bin/python benchmarks/bench_tick.py [--ticks 5000] [--scenarios a,b]
-[--profile SCENARIO] [--trace FILE] [--json out.json]``. Note ``uptime``: the machine is shared.
+[--profile SCENARIO] [--opcodes] [--trace FILE] [--json out.json]``. Note ``uptime``: the machine is shared.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ import math
 import os
 import pstats
 import struct
+import sys
 import time
 import uuid
 from collections.abc import Callable
@@ -228,6 +234,38 @@ def measure(name: str, ticks: int, profile: bool = False) -> dict:
         rig.close()
 
 
+def count_opcodes(name: str, ticks: int = 400) -> float:
+    """Python bytecode instructions executed per ``DriveSet.step(1)`` in one scenario."""
+    rig = Rig(name=name)
+    count = 0
+
+    def local(frame, event, arg):
+        nonlocal count
+        if event == "opcode":
+            count += 1
+        return local
+
+    def global_trace(frame, event, arg):
+        frame.f_trace_opcodes = True
+        return local
+
+    try:
+        SCENARIOS[name](rig)
+        step = rig.drives.step
+        loop = rig.drives.loop
+        for _ in range(ticks):
+            rig.on_tick(loop.drive_ticks)  # the master's frames: not counted
+            sys.settrace(global_trace)
+            step(1)
+            sys.settrace(None)
+            if loop.drive_ticks % BLOCK_TICKS == 0:
+                rig.collect()
+        return count / ticks
+    finally:
+        sys.settrace(None)
+        rig.close()
+
+
 def write_trace(path: str, ticks: int) -> int:
     """Every frame of every scenario, with its drive tick, one line each."""
     lines: list[str] = []
@@ -248,6 +286,7 @@ def main() -> None:
     parser.add_argument("--ticks", type=int, default=5000, help="timed drive ticks per scenario")
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
     parser.add_argument("--profile", default="", help="cProfile this scenario (top 25)")
+    parser.add_argument("--opcodes", action="store_true", help="count bytecodes per tick")
     parser.add_argument("--trace", default="", help="write every frame to this file instead")
     parser.add_argument("--json", default="", help="write the results here")
     args = parser.parse_args()
@@ -262,6 +301,11 @@ def main() -> None:
     unknown = sorted(set(names) - set(SCENARIOS))
     if unknown:
         raise SystemExit(f"unknown scenario(s) {unknown}; known: {', '.join(SCENARIOS)}")
+    if args.opcodes:
+        print(f"{'scenario':<14} {'bytecodes/tick':>15}")
+        for name in names:
+            print(f"{name:<14} {count_opcodes(name):>15.0f}")
+        return
     print(f"load before: {os.getloadavg()}")
     results = []
     print(f"{'scenario':<14} {'us/tick median':>15} {'best':>8} {'frames/tick':>12}")

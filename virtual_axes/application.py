@@ -366,6 +366,9 @@ class Cia402Application(OperatingModes):
 
     def _limits(self) -> None:
         p = self.physics
+        if not (p.neg_limit or p.pos_limit or self._pos_limit_before or self._neg_limit_before):
+            self.internal_limit = False  # no switch active, none was: what follows would do
+            return
         pos_edge = p.pos_limit and not self._pos_limit_before
         neg_edge = p.neg_limit and not self._neg_limit_before
         self._pos_limit_before = p.pos_limit

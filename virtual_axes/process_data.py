@@ -261,7 +261,10 @@ class ProcessData:
         """Event-driven TPDOs (type 254/255) with an event timer, every 0x18xx:05 ms of the
         drive clock, phased to the stream's start SYNC (docs/protocol.md §5)."""
         phase = self.ip.ticks_since_phase
-        for pdo, period_ticks in self._tpdo_schedule()[1]:
+        plan = self._tpdo_plan
+        if plan[0] is not self.tpdos:
+            plan = self._tpdo_schedule()
+        for pdo, period_ticks in plan[1]:
             if phase % period_ticks == 0:
                 values = self.values
                 for key, get in pdo.live_items:
@@ -275,7 +278,10 @@ class ProcessData:
         now = self.drive_ticks
         values = self.values
         sent = self._pdo_sent
-        for pdo in self._tpdo_schedule()[2]:
+        plan = self._tpdo_plan
+        if plan[0] is not self.tpdos:
+            plan = self._tpdo_schedule()
+        for pdo in plan[2]:
             if pdo.inhibit_100us:
                 last = self._pdo_sent_tick.get(pdo.number)
                 if last is not None and (now - last) * self.tick_us < pdo.inhibit_100us * 100:

@@ -65,7 +65,7 @@ class _DriveFrame(can.Message):
             is_extended_id=self.is_extended_id,
             is_remote_frame=self.is_remote_frame,
             is_error_frame=self.is_error_frame,
-            channel=copy.deepcopy(self.channel, memo),
+            channel=None if self.channel is None else copy.deepcopy(self.channel, memo),
             dlc=self.dlc,
             data=bytes(self.data),
             is_fd=self.is_fd,
