@@ -160,7 +160,8 @@ class AxisPhysics:
             self._move_mechanics(steps)
         elif self.glitch_ticks:
             self._update_sensors()
-        self._count_glitch()
+        if self.stall_ticks or self.glitch_ticks:
+            self._count_glitch()
 
     def idle(self) -> None:
         """One drive tick with the motor de-energised: no step is made (whatever the sensor
