@@ -51,6 +51,8 @@ _ABORT_CODES = (EmcyCode.NETWORK_ESTOP, EmcyCode.HOST_HEARTBEAT_LOST)
 _UNHOMING = (EmcyCode.MOTOR_BLOCKED, EmcyCode.ENCODER_GLITCH)
 K_CONTROLWORD = (od.CONTROLWORD, 0)
 K_TARGET = (od.TARGET_POSITION, 0)
+K_FOLLOWING_ERROR_WINDOW = (od.FOLLOWING_ERROR_WINDOW, 0)
+K_FOLLOWING_ERROR_TIME_OUT = (od.FOLLOWING_ERROR_TIME_OUT, 0)
 
 
 def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
@@ -98,13 +100,21 @@ class Cia402Application(OperatingModes):
         """0x60F4 in counts: position demand minus position actual."""
         return round(self.demand) - self.position_actual
 
+    _statusword_state: State | None = None
+    _statusword_base = 0
+
     @property
     def statusword(self) -> int:
         """0x6041 (docs/protocol.md §6): state bits, voltage, remote, homed, mode bits."""
         state = self.sm.state
-        word = STATE_STATUSWORD_BITS[state] | SW_REMOTE
-        if state in _VOLTAGE_ON:
-            word |= SW_VOLTAGE_ENABLED
+        if state is not self._statusword_state:
+            # the state's bits, worked out when the state changes (enum keys hash in Python)
+            word = STATE_STATUSWORD_BITS[state] | SW_REMOTE
+            if state in _VOLTAGE_ON:
+                word |= SW_VOLTAGE_ENABLED
+            self._statusword_base = word
+            self._statusword_state = state
+        word = self._statusword_base
         if self.homed:
             word |= SW_HOMED
         if self.internal_limit:
@@ -343,10 +353,10 @@ class Cia402Application(OperatingModes):
             self.fault(EmcyCode.MOTOR_BLOCKED)
             return
         error = self.demand - (raw + self.offset_counts)
-        window = _int(self.values, (od.FOLLOWING_ERROR_WINDOW, 0), 0xFFFF_FFFF)
+        window = _int(self.values, K_FOLLOWING_ERROR_WINDOW, 0xFFFF_FFFF)
         if window != 0xFFFF_FFFF and abs(error) > window:
             self.fe_ticks += 1
-            timeout_ms = _int(self.values, (od.FOLLOWING_ERROR_TIME_OUT, 0))
+            timeout_ms = _int(self.values, K_FOLLOWING_ERROR_TIME_OUT)
             if self.fe_ticks * self.tick_us > timeout_ms * 1000:
                 self.fault(EmcyCode.FOLLOWING_ERROR)
                 return
@@ -356,6 +366,9 @@ class Cia402Application(OperatingModes):
 
     def _limits(self) -> None:
         p = self.physics
+        if not (p.neg_limit or p.pos_limit or self._pos_limit_before or self._neg_limit_before):
+            self.internal_limit = False  # no switch active, none was: what follows would do
+            return
         pos_edge = p.pos_limit and not self._pos_limit_before
         neg_edge = p.neg_limit and not self._neg_limit_before
         self._pos_limit_before = p.pos_limit

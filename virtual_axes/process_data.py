@@ -8,6 +8,7 @@ own live objects, so the drive tick stays cheap.
 from __future__ import annotations
 
 import logging
+import operator
 import struct
 from collections.abc import Callable
 from typing import Any
@@ -75,14 +76,19 @@ def _digital_inputs(drive: Any) -> int:
 
 
 _I32 = (-(2**31), 2**31 - 1)
+#: live objects that are attributes of the drive (``_value_``, the member's plain attribute,
+#: not ``.value``: the enum property costs a Python call on every tick)
+_LIVE_ATTRIBUTES = {
+    K_STATUSWORD: "statusword",
+    K_MODES_DISPLAY: "mode._value_",
+    K_VELOCITY_ACTUAL: "velocity_actual",
+    K_FOLLOWING_ERROR: "following_error",
+    K_ERROR_CODE: "error_code._value_",
+}
 #: how each live object is read from the drive's state
 _LIVE_GETTERS: dict[tuple[int, int], Callable[[Any], int]] = {
-    K_STATUSWORD: lambda d: d.statusword,
-    K_MODES_DISPLAY: lambda d: d.mode.value,
+    **{key: operator.attrgetter(name) for key, name in _LIVE_ATTRIBUTES.items()},
     K_POSITION_ACTUAL: lambda d: d.physics.raw_counts + d.offset_counts,
-    K_VELOCITY_ACTUAL: lambda d: d.velocity_actual,
-    K_FOLLOWING_ERROR: lambda d: d.following_error,
-    K_ERROR_CODE: lambda d: d.error_code.value,
     K_ERROR_REGISTER: lambda d: ERROR_REGISTER[d.error_code],
     K_PERIOD_COUNTER: lambda d: d.ip.period_counter & 0xFFFF,
     K_DRIVE_CLOCK: lambda d: (d.drive_ticks * d.tick_us) & 0xFFFF_FFFF,
@@ -96,6 +102,28 @@ _LIVE_GETTERS: dict[tuple[int, int], Callable[[Any], int]] = {
     ),
     (od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_POSITION): lambda d: len(d.ip.queue),
 }
+
+
+def _change_readers(keys: tuple) -> tuple[Callable[[Any], Any], Callable[[dict], Any] | None]:
+    """What a TPDO's bytes are a function of: ``(live, other)``, its live values read from
+    the drive (one ``attrgetter`` where they are all attributes) and its other mapped values
+    read from the object values (``None`` if it has none)."""
+    live = [k for k in keys if k in _LIVE_GETTERS]
+    other = [k for k in keys if k not in _LIVE_GETTERS]
+    if all(k in _LIVE_ATTRIBUTES for k in live):
+        read_live = operator.attrgetter(*(_LIVE_ATTRIBUTES[k] for k in live)) if live else None
+    else:
+        getters = tuple(_LIVE_GETTERS[k] for k in live)
+
+        def read_live(drive: Any) -> tuple:
+            return tuple(get(drive) for get in getters)
+
+    if read_live is None:
+
+        def read_live(drive: Any) -> tuple:
+            return ()
+
+    return read_live, operator.itemgetter(*other) if other else None
 
 
 def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
@@ -190,6 +218,8 @@ class ProcessData:
                     continue
                 pdo.process_values = bool(_PROCESS_VALUES.intersection(pdo.keys))
                 pdo.live_keys = tuple(k for k in pdo.keys if k in _LIVE_GETTERS)
+                pdo.live_items = tuple((k, _LIVE_GETTERS[k]) for k in pdo.live_keys)
+                pdo.read_live, pdo.read_other = _change_readers(pdo.keys)
                 if is_rpdo:
                     self.rpdos[pdo.cob_id] = pdo
                 else:
@@ -206,16 +236,39 @@ class ProcessData:
         self._pdo_sent_tick[pdo.number] = self.drive_ticks
         self._send(pdo.cob_id, data)
 
+    _tpdo_plan: tuple[list, tuple, tuple] = ([], (), ())
+
+    def _tpdo_schedule(self) -> tuple[list, tuple, tuple]:
+        """``(tpdos, timer, change)`` for the current ``self.tpdos`` list: the event-timer
+        TPDOs with their period in ticks and the send-on-change TPDOs, worked out once per
+        compiled set (not on every tick)."""
+        plan = self._tpdo_plan
+        if plan[0] is not self.tpdos:
+            timer = tuple(
+                (pdo, max(1, pdo.event_timer_ms * 1000 // self.tick_us))
+                for pdo in self.tpdos
+                if pdo.transmission_type >= 254 and pdo.event_timer_ms
+            )
+            change = tuple(
+                pdo
+                for pdo in self.tpdos
+                if pdo.transmission_type >= 254 and not pdo.process_values
+            )
+            plan = self._tpdo_plan = (self.tpdos, timer, change)
+        return plan
+
     def _timer_pdos(self) -> None:
         """Event-driven TPDOs (type 254/255) with an event timer, every 0x18xx:05 ms of the
         drive clock, phased to the stream's start SYNC (docs/protocol.md §5)."""
         phase = self.ip.ticks_since_phase
-        for pdo in self.tpdos:
-            if pdo.transmission_type < 254 or not pdo.event_timer_ms:
-                continue
-            period_ticks = max(1, pdo.event_timer_ms * 1000 // self.tick_us)
+        plan = self._tpdo_plan
+        if plan[0] is not self.tpdos:
+            plan = self._tpdo_schedule()
+        for pdo, period_ticks in plan[1]:
             if phase % period_ticks == 0:
-                self._refresh_live(pdo.live_keys)
+                values = self.values
+                for key, get in pdo.live_items:
+                    values[key] = get(self)
                 self._send_pdo(pdo)
 
     def _change_pdos(self) -> None:
@@ -223,15 +276,33 @@ class ProcessData:
         also sent as soon as their data change: after every tick and every received frame,
         within the inhibit time 0x18xx:03 (TPDO2, docs/protocol.md §5)."""
         now = self.drive_ticks
-        for pdo in self.tpdos:
-            if pdo.transmission_type < 254 or pdo.process_values:
-                continue
+        values = self.values
+        sent = self._pdo_sent
+        plan = self._tpdo_plan
+        if plan[0] is not self.tpdos:
+            plan = self._tpdo_schedule()
+        for pdo in plan[2]:
             if pdo.inhibit_100us:
                 last = self._pdo_sent_tick.get(pdo.number)
                 if last is not None and (now - last) * self.tick_us < pdo.inhibit_100us * 100:
                     continue
-            self._refresh_live(pdo.live_keys)
-            self._send_pdo(pdo, only_if_changed=True)
+            # the bytes are a function of these values: if they and the last bytes sent are
+            # what the previous check saw, packing would give those bytes again (no send)
+            state = pdo.read_live(self)
+            if pdo.read_other is not None:
+                state = (state, pdo.read_other(values))
+            last_sent = sent.get(pdo.number)
+            if last_sent is not None and last_sent is pdo.checked_sent and state == pdo.checked:
+                continue
+            for key, get in pdo.live_items:
+                values[key] = get(self)
+            data = pdo.pack(values)
+            if last_sent != data:
+                sent[pdo.number] = data
+                self._pdo_sent_tick[pdo.number] = now
+                self._send(pdo.cob_id, data)
+            pdo.checked = state
+            pdo.checked_sent = sent[pdo.number]
 
     # ================================================================= EMCY
     def _emcy(self, code: EmcyCode, detail: int = 0, slot: int | None = None) -> None:
