@@ -121,26 +121,30 @@ class Session:
             self.machine.to(MachineState.HOMED, "drives report homed")
 
     def close(self) -> None:
-        """Disable the drives, stop the heartbeat, shut the bus (and embedded drives) down.
+        """Release the drives, stop the heartbeat, shut the bus (and embedded drives) down.
 
-        A finished command leaves no drive enabled with nobody watching it: the drives are
-        disabled (controlword 0, transition 9/10/12) before the host heartbeat stops, so the
-        drives' heartbeat-loss reaction has nothing to stop and the next command (on a shared
-        bus) finds them in SWITCH ON DISABLED. Idempotent.
+        A finished command leaves no drive enabled with nobody watching it: before the host
+        heartbeat stops, the drives are disabled (controlword 0, transition 9/10/12), except
+        the joints with ``hold_after_stop`` (the lifts, which the segment's weight would
+        back-drive): those are put in QUICK STOP ACTIVE (transition 11; 0x605A = 6), where
+        they keep holding until the next command enables them again (transition 16). A drive
+        that then reports the lost host heartbeat stays there too. Idempotent.
         """
         try:
-            # Only the session that enabled the drives disables them: a `dockctl status` on a
+            # Only the session that enabled the drives releases them: a `dockctl status` on a
             # shared bus must leave another process's dock alone.
             if self._enabled_here and self.safety.tripped is None and \
                     not self.bus_config.embedded:
-                for d in self.axes.drives:
-                    if d.state in (State.OPERATION_ENABLED, State.SWITCHED_ON,
-                                   State.READY_TO_SWITCH_ON):
-                        try:
-                            d.send_control(Command.DISABLE_VOLTAGE.value,
-                                           d.op_mode or OpMode.NO_MODE)
-                        except BusError as err:
-                            logger.warning("disable on close: %s", err)
+                for j, d in enumerate(self.axes.drives):
+                    if d.state not in (State.OPERATION_ENABLED, State.SWITCHED_ON,
+                                       State.READY_TO_SWITCH_ON):
+                        continue
+                    hold = self.cfg.hold_after_stop[j] and d.state is State.OPERATION_ENABLED
+                    command = Command.QUICK_STOP if hold else Command.DISABLE_VOLTAGE
+                    try:
+                        d.send_control(command.value, d.op_mode or OpMode.NO_MODE)
+                    except BusError as err:
+                        logger.warning("release on close: %s", err)
                 time.sleep(0.02)
             self.axes.close()
         finally:
