@@ -1,0 +1,147 @@
+"""Docks completed out of N, idle or under the load these machines really have.
+
+Each dock is a real ``dockctl dock`` in its own process, either embedded (the virtual drives in
+the dock's process) or across processes (``python -m dockctl.virtual_axes`` on udp_multicast,
+the interface-local group, a port of its own). ``--load`` adds, for the whole run: three CPU
+hogs (``python -c 'while True: pass'``), a passive bus logger (``python -m can.logger`` on the
+same group, cross-process only) and ``dockctl status`` from another process every 2 s.
+
+From each dock's recording: the stream margin (p1 and minimum of ``/stream/health``), the
+receive backlog (p99 and maximum) and, for aborted docks, the reason. Times come from the
+recordings, not from this script's clock.
+
+    python benchmarks/bench_docks.py --docks 10 [--cross-process] [--load] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dockctl.host.recording import read_recording
+
+GROUP = "ff11:7079:7468:6f6e:6465:6d6f:6d63:6173"
+GOAL = "480,144,1216,0,0.1,0"
+PLAN = ["--select", "fastest", "--population", "30", "--iterations", "20"]
+
+
+def _dockctl(*args: str) -> list[str]:
+    return [sys.executable, "-m", "dockctl.host", *args]
+
+
+def _start_load(bus_args: list[str], out: Path, cross: bool) -> list[subprocess.Popen]:
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(3)]
+    if cross:
+        port = bus_args[bus_args.index("--port") + 1]
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "can.logger", "-i", "udp_multicast", "-c", GROUP,
+             "--bus-kwargs", f"port={port}", "-f", str(out / "bus.log")],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(subprocess.Popen(
+            [sys.executable, "-c",
+             "import subprocess, sys, time\n"
+             "while True:\n"
+             f"    subprocess.run({_dockctl('status', *bus_args)!r}, capture_output=True)\n"
+             "    time.sleep(2)\n"]))
+    return procs
+
+
+def _stream_health(path: Path) -> list[dict]:
+    """Every ``/stream/health`` sample of a recording (salvaging a torn file)."""
+    from mcap.stream_reader import StreamReader
+    from mcap.records import Channel, Message
+
+    topics: dict[int, str] = {}
+    out = []
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f).records:
+                if isinstance(record, Channel):
+                    topics[record.id] = record.topic
+                elif isinstance(record, Message) and topics.get(record.channel_id) == \
+                        "/stream/health":
+                    out.append(json.loads(record.data))
+        except Exception:  # a torn file: keep what was read  # noqa: BLE001
+            pass
+    return out
+
+
+def _health(path: Path) -> dict:
+    rec = read_recording(path)
+    health = _stream_health(path)
+    out: dict = {"salvaged": rec.salvaged}
+    margins = np.array([h["stream_margin_s"] for h in health
+                        if isinstance(h.get("stream_margin_s"), (int, float))])
+    backlog = np.array([h["receive_backlog_s"] for h in health])
+    if margins.size:
+        out.update(margin_p1_s=float(np.percentile(margins, 1)), margin_min_s=float(margins.min()))
+    if backlog.size:
+        out.update(backlog_p99_s=float(np.percentile(backlog, 99)),
+                   backlog_max_s=float(backlog.max()))
+    out["estops"] = [e.reason for e in rec.events if e.kind == "estop"]
+    return out
+
+
+def run(docks: int, cross: bool, load: bool) -> dict:
+    out = Path(tempfile.mkdtemp(prefix="bench-docks-"))
+    port = str(random.Random(os.getpid()).randint(20000, 60000))
+    bus = ["--interface", "udp_multicast", "--port", port] if cross else []
+    axes = None
+    if cross:
+        axes = subprocess.Popen([sys.executable, "-m", "dockctl.virtual_axes", "--interface",
+                                 "udp_multicast", "--channel", GROUP, "--port", port],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(2.0)
+    loads = _start_load(bus, out, cross) if load else []
+    rows = []
+    try:
+        for k in range(docks):
+            rec = out / f"dock{k}.mcap"
+            goal = GOAL if k % 2 == 0 else "478,143,1215,0,0,0"
+            t0 = time.monotonic()
+            r = subprocess.run(_dockctl("dock", "--home", "--goal", goal, *PLAN, *bus,
+                                        "--record", str(rec), "--json"),
+                               capture_output=True, text=True, timeout=300)
+            row = {"dock": k, "rc": r.returncode, "wall_s": time.monotonic() - t0,
+                   "why": r.stderr.strip().splitlines()[-1] if r.returncode else None}
+            if rec.exists():
+                row.update(_health(rec))
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    finally:
+        for p in loads + ([axes] if axes else []):
+            p.terminate()
+        for p in loads + ([axes] if axes else []):
+            p.wait(timeout=10)
+    done = sum(1 for r in rows if r["rc"] == 0)
+    return {"docks": docks, "completed": done, "cross_process": cross, "load": load,
+            "load_average": os.getloadavg(), "rows": rows}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--docks", type=int, default=10)
+    ap.add_argument("--cross-process", action="store_true")
+    ap.add_argument("--load", action="store_true")
+    ap.add_argument("--json", type=Path)
+    args = ap.parse_args()
+    result = run(args.docks, args.cross_process, args.load)
+    print(f"{result['completed']} of {result['docks']} docks completed "
+          f"({'cross-process' if args.cross_process else 'embedded'}, "
+          f"{'under load' if args.load else 'idle'}; load average {result['load_average']})")
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
