@@ -79,8 +79,18 @@ def _health(path: Path) -> dict:
     rec = read_recording(path)
     health = _stream_health(path)
     out: dict = {"salvaged": rec.salvaged}
-    margins = np.array([h["stream_margin_s"] for h in health
-                        if isinstance(h.get("stream_margin_s"), (int, float))])
+    # per stream (motion time restarts), only while slots were still to send: once END is
+    # sent the drives run down what they hold, as planned
+    streams, current = [], []
+    for h in health:
+        if current and h["motion_time_s"] < current[-1]["motion_time_s"]:
+            streams.append(current)
+            current = []
+        current.append(h)
+    streams.append(current)
+    margins = np.array([h["stream_margin_s"] for s in streams if s
+                        for h in s if h["sent_slot"] < max(x["sent_slot"] for x in s)
+                        and isinstance(h.get("stream_margin_s"), (int, float))])
     backlog = np.array([h["receive_backlog_s"] for h in health])
     if margins.size:
         out.update(margin_p1_s=float(np.percentile(margins, 1)), margin_min_s=float(margins.min()))
