@@ -58,6 +58,9 @@ logger = logging.getLogger(__name__)
 #: Upper bounds of the planner options (a population of 1e9 is a typo, not a plan).
 MAX_POPULATION = 5000
 MAX_ITERATIONS = 20000
+#: An executed replay at less than 1 % of the recorded speed is a typo, not a test.
+MIN_REPLAY_RATE = 0.01
+MAX_REPLAY_SLOTS = 2_000_000
 
 
 def _common(p: argparse.ArgumentParser, record: bool = True) -> None:
@@ -429,6 +432,13 @@ def execute_recording(args, rec) -> dict:
     if not np.isfinite(np.concatenate([p for _, p in segments])).all():
         raise InputError(f"{rec.path}: a recorded setpoint is not a finite number")
     rate = float(args.rate)
+    if not MIN_REPLAY_RATE <= rate <= 1.0:
+        raise InputError(f"--rate {rate:g}: an executed replay runs at {MIN_REPLAY_RATE:g}..1 "
+                         "of the recorded speed")
+    slots = sum(t[-1] for t, _ in segments) / rate / cfg.stream_period_s
+    if slots > MAX_REPLAY_SLOTS:
+        raise InputError(f"--rate {rate:g}: the replay would stream {slots:.3g} slots, more than "
+                         f"{MAX_REPLAY_SLOTS:.0f} ({MAX_REPLAY_SLOTS * cfg.stream_period_s / 3600:g} h)")
     bus = bus_from_args(args)
     new = _open_recording(args, "replay", cfg, mech, {"bus": bus.describe(),
                                                       "source": str(rec.path), "rate": rate})
