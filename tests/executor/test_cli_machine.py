@@ -102,3 +102,24 @@ def test_unusable_recording_path_stops_before_motion(tmp_path, capsys):
     assert code == 2, err
     assert len(err.strip().splitlines()) == 1
     assert "homing" not in err  # refused before the drives were touched
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["dock", "--goal", "480,144,1216,0,0.1,0", "--population", "-5"], "--population"),
+    (["dock", "--goal", "480,144,1216,0,0.1,0", "--population", "1000000000"], "--population"),
+    (["dock", "--goal", "480,144,1216,0,0.1,0", "--algorithm", "foo"], "--algorithm"),
+    (["dock", "--goal", "480,144,1216,0,0.1,0", "--t-max-s", "0"], "--t-max-s"),
+    (["jog", "x", "1000"], "jog limit"),
+    (["replay", str(Path(__file__).resolve().parents[2] / "recordings" / "demo-dock.mcap"),
+      "--execute", "--rate", "1e-9"], "rate"),
+])
+def test_bad_options_are_refused_before_anything_moves(tmp_path, capsys, argv, needle):
+    """Checked before the session opens: the embedded drives are not even homed first (the
+    progress lines "embedded virtual axes: homing first", "homing J3, J7" would be on stderr)."""
+    rec = tmp_path / "x.mcap"
+    code, out, err = _run(capsys, argv + ["--record", str(rec)])
+    assert code == 2, (code, err)
+    lines = [l for l in err.splitlines() if l.strip() and not l.startswith("configs:")]
+    assert len(lines) == 1 and needle in lines[0], err
+    assert "homing" not in err
+    assert not rec.exists()
