@@ -7,11 +7,10 @@ import math
 from pathlib import Path
 
 from dockctl.host.errors import ConfigError
+from dockctl.host.planning._yaml import MAX_FILE_BYTES
+from dockctl.host.planning._yaml import precheck_yaml as _precheck
 
 MAX_COORD_MM = 1e6  # 1 km: anything larger is a unit mistake, not a measurement
-MAX_FILE_BYTES = 4_000_000  # 1000 points are about 120 kB
-MAX_FLOW_DEPTH = 32  # the format needs 3 ([{...}] of a point list)
-MAX_INDENT = 200
 CSV_HEADER = ("name", "nominal_x_mm", "nominal_y_mm", "nominal_z_mm",
               "measured_x_mm", "measured_y_mm", "measured_z_mm")
 
@@ -25,33 +24,13 @@ def _read_bounded(path: Path) -> bytes:
 
 
 def precheck_yaml(path: Path) -> None:
-    """Refuse what would make the YAML parser slow or crash before it sees it.
-
-    PyYAML's scanner costs O(depth²) on nested flow collections (1000 levels: 3 s here) and
-    recurses once per level: a file that is binary, huge or nested deeper than any
-    measurement file needs is refused first.
-    """
+    """Refuse what would make the YAML parser slow or crash before it sees it (the project's
+    common check, :func:`dockctl.host.planning._yaml.precheck_yaml`)."""
     try:
-        data = _read_bounded(path)
+        path.stat()
     except OSError:
         return  # the YAML loader reports it
-    if len(data) > MAX_FILE_BYTES:
-        raise ConfigError(f"{path}: more than {MAX_FILE_BYTES} bytes, a measurement file "
-                          "is far smaller")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise ConfigError(f"{path}: not a YAML text file (invalid UTF-8 at byte {err.start})") \
-            from err
-    depth = 0
-    for line_no, line in enumerate(text.splitlines(), start=1):
-        if len(line) - len(line.lstrip(" ")) > MAX_INDENT:
-            raise ConfigError(f"{path}:{line_no}: indented more than {MAX_INDENT} columns")
-        for ch in line:  # brackets inside quoted strings count too: harmless for this format
-            depth = depth + 1 if ch in "[{" else max(depth - 1, 0) if ch in "]}" else depth
-            if depth > MAX_FLOW_DEPTH:
-                raise ConfigError(f"{path}:{line_no}: nested more than {MAX_FLOW_DEPTH} "
-                                  "levels deep")
+    _precheck(path, "measurement file")
 
 
 def read_point_csv(csv_path: Path) -> list[PointRow]:

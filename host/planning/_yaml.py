@@ -57,6 +57,56 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> LineDic
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
+#: Bounds no configuration needs to come near: a hostile file is refused before PyYAML, whose
+#: scanner costs O(depth^2) on nested flow collections and recurses once per level.
+MAX_FILE_BYTES = 4_000_000
+MAX_FLOW_DEPTH = 32
+MAX_INDENT = 200
+
+
+#: No integer in a configuration is larger (seeds are u32, counts are far smaller).
+MAX_CONFIG_INT = 2**63
+
+
+def _short(value: Any) -> str:
+    """A value for a message: long reprs (a 400-digit integer) are cut."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
+
+
+def precheck_yaml(path: Path, what: str = "configuration file") -> str:
+    """The file's text, refusing what would make the YAML parser slow or crash first.
+
+    Raises:
+        ConfigError: missing, unreadable, larger than :data:`MAX_FILE_BYTES`, not UTF-8,
+            indented or nested deeper than any configuration needs (file:line named).
+    """
+    try:
+        with path.open("rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)  # /dev/zero must not fill the memory
+    except FileNotFoundError as err:
+        raise ConfigError(f"{path}: no such file") from err
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read: {err.strerror}") from err
+    if len(data) > MAX_FILE_BYTES:
+        raise ConfigError(f"{path}: more than {MAX_FILE_BYTES} bytes, a {what} is far smaller")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not a YAML text file (invalid UTF-8 at byte {err.start})") \
+            from err
+    depth = 0
+    for line_no, line in enumerate(text.splitlines(), start=1):
+        if len(line) - len(line.lstrip(" ")) > MAX_INDENT:
+            raise ConfigError(f"{path}:{line_no}: indented more than {MAX_INDENT} columns")
+        for ch in line:  # brackets inside quoted strings count too: harmless for our files
+            depth = depth + 1 if ch in "[{" else max(depth - 1, 0) if ch in "]}" else depth
+            if depth > MAX_FLOW_DEPTH:
+                raise ConfigError(f"{path}:{line_no}: nested more than {MAX_FLOW_DEPTH} "
+                                  "levels deep")
+    return text
+
+
 def load_yaml_mapping(path: str | Path) -> LineDict:
     """Read a YAML file whose top level is a mapping.
 
@@ -71,12 +121,7 @@ def load_yaml_mapping(path: str | Path) -> LineDict:
             that is not a mapping.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as err:
-        raise ConfigError(f"{path}: no such file") from err
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read: {err.strerror}") from err
+    text = precheck_yaml(path)
     loader = None
     try:
         loader = _StrictLoader(text)  # the reader already checks the characters
@@ -90,6 +135,8 @@ def load_yaml_mapping(path: str | Path) -> LineDict:
     except yaml.YAMLError as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ConfigError(f"{path}: malformed YAML: {first}") from err
+    except RecursionError as err:  # nested block mappings past the precheck's reach
+        raise ConfigError(f"{path}: nested too deeply") from err
     finally:
         if loader is not None:
             loader.dispose()
@@ -151,8 +198,11 @@ class Section:
         """A finite float within the given bounds."""
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, f"expected a number, got {value!r}")
-        value = float(value)
+            raise self.error(key, f"expected a number, got {_short(value)}")
+        try:
+            value = float(value)
+        except OverflowError:  # a 400-digit integer
+            raise self.error(key, f"{_short(value)} is out of range") from None
         if not math.isfinite(value):
             raise self.error(key, f"must be finite, got {value}")
         if minval is not None and value < minval:
@@ -178,7 +228,9 @@ class Section:
         """An integer, optionally at least ``minval``."""
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(key, f"expected an integer, got {value!r}")
+            raise self.error(key, f"expected an integer, got {_short(value)}")
+        if abs(value) > MAX_CONFIG_INT:
+            raise self.error(key, f"{_short(value)} is out of range")
         if minval is not None and value < minval:
             raise self.error(key, f"{value} is below the minimum {minval}")
         return value
