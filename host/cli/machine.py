@@ -195,6 +195,9 @@ class _recording:
                 print(f"dockctl: {err}", file=sys.stderr)
             else:
                 self.error = err
+        if exc is not None and not sum(self.rec.message_counts().values()):
+            # refused before anything was recorded (no bus, bad port): leave no empty file
+            Path(self.rec.path).unlink(missing_ok=True)
 
     def check(self) -> None:
         """Raise the recording's error, if it had one."""

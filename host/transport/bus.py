@@ -117,7 +117,12 @@ def resolve_bus(
         except (TypeError, ValueError) as err:
             raise InputError(f"bitrate {merged['bitrate']!r} is not an integer") from err
     if "port" in merged:
-        merged["port"] = int(merged["port"])
+        try:
+            merged["port"] = int(merged["port"])
+        except (TypeError, ValueError) as err:
+            raise InputError(f"port {merged['port']!r} is not an integer") from err
+        if not 1 <= merged["port"] <= 65535:
+            raise InputError(f"port {merged['port']} is outside 1..65535")
     return BusConfig(str(iface), merged)
 
 
