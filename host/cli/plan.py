@@ -17,7 +17,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dockctl.host.errors import InputError
-from dockctl.host.optimise import DEFAULT_ITERATIONS, DEFAULT_POPULATION, AlgorithmName
+from dockctl.host.optimise import (
+    DEFAULT_ARCHIVE_SIZE,
+    DEFAULT_ITERATIONS,
+    DEFAULT_POPULATION,
+    AlgorithmName,
+)
+from dockctl.host.optimise.selection import parse_select
 from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH, load_mechanism
 from dockctl.host.planning.output import DEFAULT_PERIOD_S, check_output_dir, write_plan
 from dockctl.host.planning.pose import Pose
@@ -27,6 +33,16 @@ if TYPE_CHECKING:
     from dockctl.host.planning.plan import PlanResult
 
 MAX_PERIOD_S = 1.0
+MIN_PERIOD_S = 1e-4
+"""profile.csv rows are at least 0.1 ms apart (a 450 s move at 0.1 ms is 4.5 M rows)."""
+MAX_POPULATION = 100_000
+MAX_ITERATIONS = 100_000
+MAX_EVALUATIONS = 100_000_000
+"""population x iterations: about 1e8 evaluations is ~30 min of evaluator time here."""
+MAX_ARCHIVE_SIZE = 100_000
+MAX_SEED = 2**32 - 1
+MAX_T_MAX_S = 86_400.0
+SEEDING_CHOICES = ("ruckig", "none")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,7 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "plan",
         help="plan a docking move (LC-SSA / SSA / NSGA-II) and write its per-axis profile",
         description="Plan a move from --start to --goal (or a --scenario file) and write "
-        "DIR/profile.csv, plan.json, pareto.png, joints.png atomically. Poses are "
+        "DIR/profile.csv, plan.json, pareto.csv, pareto.png, joints.png atomically. Poses are "
         "X,Y,Z,A,B,G in mm and degrees (use --start=-1,2,... for a leading minus).",
     )
     p.add_argument("--start", metavar="X,Y,Z,A,B,G", help="start pose, mm and deg")
@@ -57,6 +73,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="selection weights of T_total, jerk_max, n_act (default 1,1,1, paper §3.1)")
     p.add_argument("--period-s", default=str(DEFAULT_PERIOD_S), metavar="S",
                    help=f"profile.csv sample period, s (default {DEFAULT_PERIOD_S})")
+    p.add_argument("--seeding", default="ruckig", metavar="ruckig|none",
+                   help="seed half the initial population with time-scaled shapes fitted to the "
+                   "ruckig time-optimal profile (ruckig, default) or not at all (none)")
+    p.add_argument("--archive-size", default=str(DEFAULT_ARCHIVE_SIZE), metavar="N",
+                   help=f"Pareto archive bound (default {DEFAULT_ARCHIVE_SIZE}; 0 = unbounded)")
+    p.add_argument("--select", default="average", metavar="RULE",
+                   help="which Pareto point goes into profile.csv: average (default, paper eq. "
+                   "31), fastest, smoothest, easiest or index:K (row K of pareto.csv)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     p.set_defaults(func=run_plan)
 
@@ -93,26 +117,41 @@ def parse_weights(text: str) -> tuple[float, float, float]:
     return weights  # type: ignore[return-value]
 
 
-def _int(text: str, option: str, minimum: int) -> int:
+def _int(text: str, option: str, minimum: int, maximum: int | None = None) -> int:
     try:
         value = int(text)
     except ValueError:
         raise InputError(f"--{option}: expected an integer, got {text!r}") from None
     if value < minimum:
         raise InputError(f"--{option}: must be >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise InputError(f"--{option}: must be <= {maximum}, got {value}")
     return value
 
 
-def _float(text: str, option: str, above: float, maximum: float | None = None) -> float:
+def _float(text: str, option: str, above: float, maximum: float | None = None,
+           minimum: float | None = None) -> float:
     try:
         value = float(text)
     except ValueError:
         raise InputError(f"--{option}: expected a number, got {text!r}") from None
     if not math.isfinite(value) or value <= above:
         raise InputError(f"--{option}: must be a finite number > {above:g}, got {text!r}")
+    if minimum is not None and value < minimum:
+        raise InputError(f"--{option}: must be >= {minimum:g}, got {value:g}")
     if maximum is not None and value > maximum:
         raise InputError(f"--{option}: must be <= {maximum:g}, got {value:g}")
     return value
+
+
+def parse_budget(population_text: str, iterations_text: str) -> tuple[int, int]:
+    """--population and --iterations, each and their product within the bounds."""
+    population = _int(population_text, "population", 4, MAX_POPULATION)
+    iterations = _int(iterations_text, "iterations", 1, MAX_ITERATIONS)
+    if population * iterations > MAX_EVALUATIONS:
+        raise InputError(f"--population x --iterations = {population * iterations:,} "
+                         f"evaluations is above the limit {MAX_EVALUATIONS:,}")
+    return population, iterations
 
 
 def _poses_and_mechanism(args: argparse.Namespace):
@@ -143,6 +182,10 @@ def summary(result: PlanResult, out: Path | None) -> dict:
         "t_max_s": result.t_max_s,
         "weights": list(result.weights),
         "pareto_size": int(len(result.pareto_F)),
+        "select": result.select,
+        "selected_index": result.selected_index,
+        "seeding": "ruckig" if result.seeding else "none",
+        "archive_size": result.archive_size,
         "time_scale": sel.time_scale,
         "algorithm": result.algorithm,
         "seed": result.seed,
@@ -160,12 +203,21 @@ def run_plan(args: argparse.Namespace) -> int:
     except ValueError:
         known = ", ".join(a.value for a in AlgorithmName)
         raise InputError(f"--algorithm: unknown {args.algorithm!r} (known: {known})") from None
-    population = _int(args.population, "population", 4)
-    iterations = _int(args.iterations, "iterations", 1)
-    seed = _int(args.seed, "seed", 0)
-    t_max_s = _float(args.t_max_s, "t-max-s", 0.0)
-    period_s = _float(args.period_s, "period-s", 0.0, MAX_PERIOD_S)
+    population, iterations = parse_budget(args.population, args.iterations)
+    seed = _int(args.seed, "seed", 0, MAX_SEED)
+    t_max_s = _float(args.t_max_s, "t-max-s", 0.0, MAX_T_MAX_S)
+    period_s = _float(args.period_s, "period-s", 0.0, MAX_PERIOD_S, MIN_PERIOD_S)
     weights = parse_weights(args.weights)
+    if args.seeding not in SEEDING_CHOICES:
+        raise InputError(f"--seeding: expected ruckig or none, got {args.seeding!r}")
+    archive_size = _int(args.archive_size, "archive-size", 0, MAX_ARCHIVE_SIZE)
+    if 0 < archive_size < 3:
+        raise InputError(f"--archive-size: must be 0 (unbounded) or >= 3 (one per objective), "
+                         f"got {archive_size}")
+    try:
+        parse_select(args.select)
+    except ValueError as err:
+        raise InputError(f"--{err}") from None
     out = Path(args.out) if args.out is not None else None
     if out is not None:
         check_output_dir(out)
@@ -173,8 +225,9 @@ def run_plan(args: argparse.Namespace) -> int:
     from dockctl.host.planning.problem import PlannerOptions  # heavy (pymoo): only when planning
 
     options = PlannerOptions(t_max_s=t_max_s)
-    result = _plan_with_progress(start, goal, mechanism, algorithm, population, iterations,
-                                 seed, options, weights)
+    result = _plan_with_progress(
+        start, goal, mechanism, algorithm, population, iterations, seed, options, weights,
+        seeding=args.seeding == "ruckig", archive_size=archive_size, select=args.select)
     if out is not None:
         write_plan(result, out, period_s)
     info = summary(result, out)
@@ -183,7 +236,7 @@ def run_plan(args: argparse.Namespace) -> int:
     else:
         o = info["objectives"]
         print(f"T_total {o['T_total_s']:.3f} s, jerk_max {o['jerk_max']:.3f} mm/s³, "
-              f"n_act {o['n_act']:.3f} (average optimal of {info['pareto_size']}, t_max "
+              f"n_act {o['n_act']:.3f} ({info['select']} of {info['pareto_size']}, t_max "
               f"{info['t_max_s']:g} s); bound {info['bound_T_s']:.3f} s, ratio "
               f"{info['ratio']:.3f}; fastest {info['min_time_T_s']:.3f} s"
               + (f"; written to {out}" if out is not None else ""))
@@ -191,7 +244,7 @@ def run_plan(args: argparse.Namespace) -> int:
 
 
 def _plan_with_progress(start, goal, mechanism, algorithm, population, iterations, seed,
-                        options, weights) -> PlanResult:
+                        options, weights, **switches) -> PlanResult:
     from dockctl.host.planning.plan import plan
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
@@ -208,4 +261,4 @@ def _plan_with_progress(start, goal, mechanism, algorithm, population, iteration
             progress.update(task, completed=t)
 
         return plan(start, goal, mechanism, algorithm, population, iterations, seed,
-                    options=options, weights=weights, progress=tick)
+                    options=options, weights=weights, progress=tick, **switches)

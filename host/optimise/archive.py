@@ -18,6 +18,10 @@ import numpy as np
 #: (Mirjalili et al. 2017, ``RankingProcess``: r = (max - min) / 20).
 RANK_RADIUS_FRACTION = 1.0 / 20.0
 
+UNBOUNDED = 0
+"""``max_size`` of an archive that keeps every non-dominated point (the paper's Pareto counts,
+79 against 52, need one: a bounded archive caps both)."""
+
 
 def constraint_violation(G: np.ndarray) -> np.ndarray:
     """Total violation per row of ``G`` (``G <= 0`` is feasible); 0 for feasible rows."""
@@ -79,7 +83,8 @@ def crowding_ranks(F: np.ndarray) -> np.ndarray:
 
 
 class Archive:
-    """Bounded store of feasible non-dominated points (``X``, ``F``, ``G``).
+    """Store of feasible non-dominated points (``X``, ``F``, ``G``), bounded unless
+    ``max_size`` is ``UNBOUNDED`` (0).
 
     When full, members are removed by roulette wheel with probability proportional to their
     neighbour count (MSSA), except the best member of each objective, which is never removed
@@ -87,8 +92,9 @@ class Archive:
     """
 
     def __init__(self, max_size: int, n_var: int, n_obj: int, n_constr: int) -> None:
-        if max_size < max(n_obj, 1):
-            raise ValueError(f"archive size must be >= n_obj = {n_obj}, got {max_size}")
+        if max_size != UNBOUNDED and max_size < max(n_obj, 1):
+            raise ValueError(f"archive size must be 0 (unbounded) or >= n_obj = {n_obj}, "
+                             f"got {max_size}")
         self.max_size = max_size
         self.X = np.empty((0, n_var))
         self.F = np.empty((0, n_obj))
@@ -125,7 +131,7 @@ class Archive:
         F_all = np.concatenate([self.F[stay], Fn])
         G_all = np.concatenate([self.G[stay], Gn])
         excess = X_all.shape[0] - self.max_size
-        if excess > 0:
+        if self.max_size != UNBOUNDED and excess > 0:
             ranks = crowding_ranks(F_all)
             # per objective, its minimum (ties: the smallest sum of objectives)
             total = F_all.sum(axis=1)

@@ -41,3 +41,40 @@ def normalised_scores(F: np.ndarray, weights: Sequence[float] = DEFAULT_WEIGHTS)
 def average_optimal_index(F: np.ndarray, weights: Sequence[float] = DEFAULT_WEIGHTS) -> int:
     """Index of the row of ``F`` with the smallest normalised weighted sum (first on ties)."""
     return int(np.argmin(normalised_scores(F, weights)))
+
+
+SELECT_RULES = ("average", "fastest", "smoothest", "easiest")
+"""Named rules of ``select``: the average optimum (eq. 31) or the single-objective optimum of
+T_total (fastest), jerk_max (smoothest) or n_act (easiest); ``index:K`` names a row."""
+
+_OBJECTIVE_OF_RULE = {"fastest": 0, "smoothest": 1, "easiest": 2}
+
+
+def parse_select(text: str) -> str | int:
+    """``average|fastest|smoothest|easiest`` -> the name, ``index:K`` -> K (int >= 0).
+
+    Raises:
+        ValueError: anything else (the message lists what is accepted).
+    """
+    if text in SELECT_RULES:
+        return text
+    if text.startswith("index:"):
+        try:
+            k = int(text[len("index:"):])
+        except ValueError:
+            k = -1
+        if k >= 0:
+            return k
+    raise ValueError(f"select {text!r}: expected one of {', '.join(SELECT_RULES)} or index:K "
+                     "with K >= 0")
+
+
+def rule_scores(F: np.ndarray, rule: str, weights: Sequence[float] = DEFAULT_WEIGHTS
+                ) -> np.ndarray:
+    """The score that ``rule`` minimises over the rows of ``F`` (ties: the first row)."""
+    if rule == "average":
+        return normalised_scores(F, weights)
+    try:
+        return np.asarray(F, dtype=float)[:, _OBJECTIVE_OF_RULE[rule]]
+    except KeyError:
+        raise ValueError(f"unknown selection rule {rule!r}") from None

@@ -1,4 +1,4 @@
-"""Plan outputs: ``profile.csv``, ``plan.json``, ``pareto.png``, ``joints.png``, written
+"""Plan outputs: ``profile.csv``, ``plan.json``, ``pareto.csv``, ``pareto.png``, ``joints.png``, written
 atomically, and the strict loader the executor uses.
 
 Atomic: everything is written into a fresh temporary directory beside ``DIR`` and renamed onto
@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from dockctl.host.errors import InputError
 from dockctl.host.planning.mechanism import JOINT_NAMES, JOINT_UNITS
+from dockctl.host.planning.pareto_csv import PARETO_CSV_FILE, write_pareto_csv
 from dockctl.host.planning.pose import POSE_FIELDS, Pose
 
 if TYPE_CHECKING:  # the loader must stay light: no optimiser imports for load_plan
@@ -82,10 +83,15 @@ def plan_document(result: PlanResult, period_s: float, n_rows: int) -> dict[str,
         "bound_slowest_joint": JOINT_NAMES[result.bound.slowest_joint],
         "ratio": result.ratio,
         "min_time": {**_objectives(result.min_time),
-                     "ratio": result.min_time.T_total_s / result.bound.T_bound_s},
+                     "ratio": result.min_time.T_total_s / result.bound.T_bound_s,
+                     "index": result.min_time_index},
         "pareto_columns": ["T_total_s", "jerk_max", "n_act"],
-        "pareto": result.pareto_F.tolist(),
+        "pareto": result.pareto_objectives.tolist(),
+        "pareto_verified": result.pareto_verified.tolist(),
+        "pareto_file": PARETO_CSV_FILE,
         "selected_index": result.selected_index,
+        "select": result.select,
+        "archive_size": result.archive_size,
         "selection_weights": list(result.weights),
         "algorithm": result.algorithm,
         "seed": result.seed,
@@ -128,7 +134,7 @@ def write_plan(result: PlanResult, out_dir: str | Path, period_s: float = DEFAUL
         out_dir: target directory (created, or replaced as a whole if it holds only a previous
             plan's files).
         period_s: profile sample period, s (> 0, at most the whole move).
-        plots: also draw pareto.png and joints.png.
+        plots: also draw pareto.png and joints.png (pareto.csv is always written).
 
     Returns:
         The output directory.
@@ -156,6 +162,7 @@ def write_plan(result: PlanResult, out_dir: str | Path, period_s: float = DEFAUL
         write_profile(tmp / PROFILE_FILE, times, joints)
         doc = plan_document(result, float(period_s), int(times.size))
         (tmp / PLAN_FILE).write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+        write_pareto_csv(result, tmp / PARETO_CSV_FILE)
         if plots:
             pareto_figure(result, tmp / PARETO_FILE)
             joints_figure(result, tmp / JOINTS_FILE)
@@ -180,7 +187,7 @@ def check_output_dir(out: Path) -> None:
         return
     if not out.is_dir():
         raise InputError(f"output {out} exists and is not a directory")
-    ours = {PROFILE_FILE, PLAN_FILE, PARETO_FILE, JOINTS_FILE}
+    ours = {PROFILE_FILE, PLAN_FILE, PARETO_FILE, JOINTS_FILE, PARETO_CSV_FILE}
     others = sorted(p.name for p in out.iterdir() if p.name not in ours)
     if others:
         raise InputError(f"output {out} exists and holds other files ({', '.join(others[:3])}"
@@ -312,19 +319,19 @@ def _pyplot():
 def pareto_figure(result: PlanResult, path: Path) -> None:
     """The Pareto set in objective space, the selected point marked (after the paper's Fig. 4)."""
     plt = _pyplot()
-    F = result.pareto_F
+    F = result.pareto_objectives
     sel = result.selected.objectives
     fig = plt.figure(figsize=(12, 5))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.scatter(F[:, 0], F[:, 1], F[:, 2], s=10, c="tab:blue", label=f"Pareto set ({len(F)})")
-    ax.scatter(*sel, s=120, c="red", marker="*", label="average optimal")
+    ax.scatter(*sel, s=120, c="red", marker="*", label=f"selected ({result.select})")
     ax.set_xlabel("T_total (s)")
     ax.set_ylabel("jerk_max (mm/s³)")
     ax.set_zlabel("n_act")
     ax.legend(loc="upper right", fontsize=8)
     ax2 = fig.add_subplot(1, 2, 2)
     ax2.scatter(F[:, 0], F[:, 1], s=10, c=F[:, 2], cmap="viridis")
-    ax2.scatter(sel[0], sel[1], s=160, c="red", marker="*", label="average optimal")
+    ax2.scatter(sel[0], sel[1], s=160, c="red", marker="*", label=f"selected ({result.select})")
     ax2.axvline(result.bound.T_bound_s, color="k", ls="--", lw=1,
                 label=f"time-optimal bound {result.bound.T_bound_s:.2f} s")
     ax2.axvline(result.t_max_s, color="grey", ls=":", lw=1, label=f"t_max {result.t_max_s:g} s")

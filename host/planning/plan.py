@@ -13,12 +13,13 @@ stroke cannot be fixed by time and is passed over for the next best.
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
-from dockctl.host.errors import InputError, PlanningError, ReachError
+from dockctl.host.errors import InputError, PlanningError
 from dockctl.host.optimise import (
+    DEFAULT_ARCHIVE_SIZE,
     DEFAULT_ITERATIONS,
     DEFAULT_POPULATION,
     DEFAULT_WEIGHTS,
@@ -30,12 +31,16 @@ from dockctl.host.optimise import (
 )
 from dockctl.host.optimise.base import ProgressFn
 from dockctl.host.planning.bound import TimeBound, time_optimal_bound, time_optimal_profile
-from dockctl.host.planning.constraints import Verification, fit_to_limits, time_scale_factor
+from dockctl.host.optimise.selection import parse_select
+from dockctl.host.planning.constraints import time_scale_factor
 from dockctl.host.planning.mechanism import Mechanism
-from dockctl.host.planning.objectives import jerk_max
 from dockctl.host.planning.pose import Pose
 from dockctl.host.planning.problem import Evaluator, PlannerOptions
 from dockctl.host.planning.trajectory import SHAPE_MIN, Trajectory, scale_time
+from dockctl.host.planning.verified import LazyVerifier, VerifiedPoint, verify_point
+
+__all__ = ["PlanResult", "VerifiedPoint", "plan", "profile_shapes", "seed_population",
+           "verify_point"]
 
 logger = logging.getLogger(__name__)
 
@@ -45,34 +50,6 @@ SEED_FRACTION = 0.5
 
 PROFILE_OVERSAMPLE = 8
 """Profile-fitted candidates drawn per profile seed kept (the fastest are kept)."""
-
-
-@dataclass(frozen=True)
-class VerifiedPoint:
-    """One Pareto point after fine-grid verification (and minimal time stretch if needed).
-
-    Attributes:
-        x: decision vector (shape increments, Δt in s), after any time stretch.
-        trajectory: its trajectory.
-        verification: the <= 1 ms grid check (``ok`` is always True here).
-        time_scale: the factor k >= 1 applied to every Δt (1.0: none needed).
-        T_total_s: total time, s.
-        jerk_max: f2 on the fine grid, mm/s³ (roll joints scaled by their jerk-limit ratio).
-        n_act: f3 of the evaluator (coarse-grid quadrature).
-    """
-
-    x: np.ndarray
-    trajectory: Trajectory
-    verification: Verification
-    time_scale: float
-    T_total_s: float
-    jerk_max: float
-    n_act: float
-
-    @property
-    def objectives(self) -> tuple[float, float, float]:
-        """(T_total_s, jerk_max, n_act)."""
-        return (self.T_total_s, self.jerk_max, self.n_act)
 
 
 @dataclass(frozen=True)
@@ -86,14 +63,21 @@ class PlanResult:
         options: evaluator settings (t_max_s, n_free, ...).
         weights: selection weights c_i.
         start_joints, goal_joints: (8,) joints, mm / deg.
-        selected: the average-optimal point, verified.
+        selected: the point picked by ``select``, verified.
         selected_index: its row in ``pareto_F``.
         min_time: the minimum-time Pareto point, verified (for the bound comparison).
-        pareto_X, pareto_F: the optimiser's archive (feasible on the coarse grid).
+        pareto_X, pareto_F: the optimiser's archive (feasible on the coarse grid), as found.
         bound: the ruckig time-optimal lower bound.
         n_eval: evaluations, including the seeding evaluations.
         optimise_wall_s: wall time of the optimiser run, s.
         seeding: whether the initial population was seeded (``seed_population``).
+        select: the selection rule (``average``, ``fastest``, ``smoothest``, ``easiest`` or
+            ``index:K``).
+        archive_size: the archive bound (0: unbounded).
+        min_time_index: the row of ``min_time``.
+        verified: every row verified on the 1 ms grid so far, by row (``verified.py``).
+        extremes: rule name -> row of the verified single-objective optimum (``fastest``
+            always; ``smoothest`` and ``easiest`` with ``plan(verify_extremes=True)``).
     """
 
     start_pose: Pose
@@ -116,6 +100,28 @@ class PlanResult:
     n_eval: int
     optimise_wall_s: float
     seeding: bool = True
+    select: str = "average"
+    archive_size: int = DEFAULT_ARCHIVE_SIZE
+    min_time_index: int = 0
+    verified: Mapping[int, VerifiedPoint] = field(default_factory=dict)
+    extremes: Mapping[str, int] = field(default_factory=dict)
+
+    @property
+    def pareto_objectives(self) -> np.ndarray:
+        """(n, 3) objectives of the Pareto set as reported: the verified (time-stretched) values
+        for every verified row, the optimiser's coarse-grid values for the others. The selected
+        and minimum-time points are rows of it."""
+        F = np.array(self.pareto_F, dtype=float, copy=True)
+        for i, p in self.verified.items():
+            F[i] = p.objectives
+        return F
+
+    @property
+    def pareto_verified(self) -> np.ndarray:
+        """(n,) True for the rows verified on the 1 ms grid."""
+        mask = np.zeros(len(self.pareto_F), dtype=bool)
+        mask[list(self.verified)] = True
+        return mask
 
     @property
     def t_max_s(self) -> float:
@@ -226,42 +232,17 @@ def seed_population(evaluator: Evaluator, n: int, rng: np.random.Generator,
     return X[keep], n_evaluated
 
 
-def verify_point(evaluator: Evaluator, x: np.ndarray) -> VerifiedPoint | None:
-    """Verify one decision vector on the <= 1 ms grid, stretching time minimally if needed
-    (``constraints.fit_to_limits``: k from the fine-grid ratios, re-verified, 1e-6 head-room).
-
-    Returns:
-        The verified point, or None if a stroke is broken or t_max would be exceeded.
-    """
-    try:
-        traj, check, k_total = fit_to_limits(evaluator.decode(x))
-    except (ReachError, PlanningError) as err:
-        logger.info("point refused by the fine-grid check: %s", err)
-        return None
-    if traj.duration_s > evaluator.options.t_max_s * (1.0 + 1e-9):
-        return None
-    x = scale_time(evaluator.layout, x, k_total)[0]
-    limits = evaluator.limits
-    n_act = float(evaluator.evaluate(x[None])[0][0, 2])
-    return VerifiedPoint(
-        x=x,
-        trajectory=traj,
-        verification=check,
-        time_scale=k_total,
-        T_total_s=traj.duration_s,
-        jerk_max=float(jerk_max(check.abs_max[3], limits[3])),
-        n_act=n_act,
-    )
-
-
-def _first_verified(evaluator: Evaluator, X: np.ndarray, order: np.ndarray
-                    ) -> tuple[int, VerifiedPoint]:
-    for i in order:
-        point = verify_point(evaluator, X[i])
-        if point is not None:
-            return int(i), point
-        logger.info("Pareto point %d fails the fine-grid check on a stroke; next", i)
-    raise PlanningError("no Pareto point holds every limit on the 1 ms grid")
+def _settle_all(lazy: LazyVerifier, rule: str | int, names: Sequence[str],
+                weights: Sequence[float]) -> tuple[tuple[int, VerifiedPoint], dict[str, int]]:
+    """Settle ``rule`` and every rule in ``names`` until one pass verifies nothing new, so that
+    each winner is the best of the final reported objectives by its rule (a row verified for one
+    rule can change another rule's ranking, e.g. the min-max range of the average score)."""
+    while True:
+        n_before = len(lazy.points) + len(lazy.refused)
+        chosen = lazy.settle(rule, weights)
+        extremes = {name: lazy.settle(name)[0] for name in names}
+        if len(lazy.points) + len(lazy.refused) == n_before:
+            return chosen, extremes
 
 
 def plan(
@@ -276,6 +257,9 @@ def plan(
     weights: Sequence[float] = DEFAULT_WEIGHTS,
     seeding: bool = True,
     progress: ProgressFn | None = None,
+    archive_size: int = DEFAULT_ARCHIVE_SIZE,
+    select: str = "average",
+    verify_extremes: bool = False,
 ) -> PlanResult:
     """Plan a docking move.
 
@@ -289,6 +273,10 @@ def plan(
         weights: selection weights of (T_total, jerk_max, n_act).
         seeding: seed half of the initial population with time-scaled feasible shapes.
         progress: ``progress(t, iterations, n_eval)`` after every iteration.
+        archive_size: bound of the Pareto archive (0: unbounded).
+        select: which Pareto point becomes ``selected``: ``average`` (eq. 31), ``fastest``,
+            ``smoothest``, ``easiest`` or ``index:K`` (row K of the archive).
+        verify_extremes: also verify the smoothest and easiest points (``extremes``).
 
     Raises:
         ReachError: the start or goal pose is outside a stroke (one line naming the joint).
@@ -301,9 +289,13 @@ def plan(
         raise InputError(f"iterations must be an integer >= 1, got {iterations!r}")
     if not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    if not isinstance(archive_size, int) or archive_size < 0 or 0 < archive_size < 3:
+        raise InputError(f"archive size must be 0 (unbounded) or an integer >= 3, "
+                         f"got {archive_size!r}")
     weights = tuple(float(w) for w in weights)
     try:
-        algo = make_algorithm(algorithm, population)
+        rule = parse_select(select)
+        algo = make_algorithm(algorithm, population, archive_size)
         normalised_scores(np.zeros((1, 3)), weights)
     except ValueError as err:
         raise InputError(str(err)) from err
@@ -327,9 +319,11 @@ def plan(
             f"{algorithm} found no feasible trajectory in {iterations} iterations of "
             f"{population}; raise --iterations or --population"
         )
-    order = np.argsort(normalised_scores(result.F, weights), kind="stable")
-    index, selected = _first_verified(evaluator, result.X, order)
-    _, fastest = _first_verified(evaluator, result.X, np.argsort(result.F[:, 0], kind="stable"))
+    lazy = LazyVerifier(evaluator, result.X, result.F)
+    names = ("fastest", "smoothest", "easiest") if verify_extremes else ("fastest",)
+    (index, selected), extremes = _settle_all(lazy, rule, names, weights)
+    fastest_index = extremes["fastest"]
+    fastest = lazy.points[fastest_index]
     return PlanResult(
         start_pose=start_pose,
         goal_pose=goal_pose,
@@ -351,4 +345,9 @@ def plan(
         n_eval=result.n_eval + seed_evals,
         optimise_wall_s=result.wall_s,
         seeding=seeding,
+        select=select,
+        archive_size=archive_size,
+        min_time_index=fastest_index,
+        verified=dict(lazy.points),
+        extremes=extremes,
     )

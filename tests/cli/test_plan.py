@@ -36,7 +36,7 @@ def planned(tmp_path_factory) -> Path:
 
 def test_outputs_written(planned: Path) -> None:
     names = sorted(p.name for p in planned.iterdir())
-    assert names == ["joints.png", "pareto.png", "plan.json", "profile.csv"]
+    assert names == ["joints.png", "pareto.csv", "pareto.png", "plan.json", "profile.csv"]
     assert not [p for p in planned.parent.iterdir() if p.name.startswith(".")]  # no temp dirs
     for png in ("joints.png", "pareto.png"):
         assert (planned / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -60,6 +60,21 @@ CASES = {
     "no goal": lambda t: ["--start", GOOD],
     "no motion": lambda t: ["--start", GOOD, "--goal", GOOD],
     "t_max below the bound": lambda t: ["--scenario", str(DEMO), "--t-max-s", "3"],
+    "population 1e9": lambda t: ["--scenario", str(DEMO), "--population", "1e9"],
+    "population above the bound": lambda t: ["--scenario", str(DEMO), "--population",
+                                             "1000000000"],
+    "budget product above the bound": lambda t: ["--scenario", str(DEMO), "--population",
+                                                 "100000", "--iterations", "100000"],
+    "period 1e-7": lambda t: ["--scenario", str(DEMO), "--period-s", "1e-7"],
+    "t_max 1e9": lambda t: ["--scenario", str(DEMO), "--t-max-s", "1e9"],
+    "seed above 2**32": lambda t: ["--scenario", str(DEMO), "--seed", str(2**33)],
+    "unknown seeding": lambda t: ["--scenario", str(DEMO), "--seeding", "random"],
+    "unknown select": lambda t: ["--scenario", str(DEMO), "--select", "best"],
+    "negative select index": lambda t: ["--scenario", str(DEMO), "--select", "index:-1"],
+    "select index past the set": lambda t: ["--scenario", str(DEMO), "--select", "index:5000"],
+    "archive smaller than the objectives": lambda t: ["--scenario", str(DEMO),
+                                                      "--archive-size", "2"],
+    "archive above the bound": lambda t: ["--scenario", str(DEMO), "--archive-size", "1e6"],
 }
 
 

@@ -91,3 +91,21 @@ def test_coefficients() -> None:
     assert mantegna_sigma_u(1.5) == pytest.approx(0.6966, abs=1e-4)
     steps = levy_steps(np.random.default_rng(0), (20000,))
     assert abs(np.median(steps)) < 0.05 and np.mean(np.abs(steps) > 5) > 0.005  # heavy tail
+
+
+def test_unbounded_archive_keeps_every_non_dominated_point() -> None:
+    from dockctl.host.optimise.archive import UNBOUNDED
+
+    rng = np.random.default_rng(0)
+    f1 = np.linspace(0.0, 1.0, 500)
+    F = np.column_stack([f1, 1.0 - f1])  # 500 mutually non-dominated points
+    X = f1[:, None]
+    G = np.zeros((500, 0))
+    unbounded = Archive(UNBOUNDED, 1, 2, 0)
+    unbounded.update(X, F, G, rng)
+    bounded = Archive(100, 1, 2, 0)
+    bounded.update(X, F, G, rng)
+    assert len(unbounded) == 500 and len(bounded) == 100
+    dominated = np.column_stack([f1 + 0.1, 1.1 - f1])
+    unbounded.update(X, dominated, G, rng)
+    assert len(unbounded) == 500
