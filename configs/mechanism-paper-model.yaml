@@ -6,7 +6,8 @@ name: paper planner model (section 2.3.2 half-strokes)
 support_points:            # on the segment axis, segment frame; 2300 mm apart
   stage1_x_mm: -1150.0
   stage2_x_mm: 1150.0
-zero_pose:                 # midpoint of the paper's P_ini and P_fin (section 3.2)
+zero_pose:                 # midpoint of the paper's P_ini and P_fin (section 3.2), tilted:
+  frame: paper             # the paper's axes and signs (docs/kinematics.md), like scenarios/paper.yaml
   x_mm: 477.795
   y_mm: 143.29
   z_mm: 1215.0

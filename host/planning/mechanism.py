@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.planning._yaml import Section, load_yaml_mapping
+from dockctl.host.planning.frames import Frame, pose_from_frame
 from dockctl.host.planning.pose import POSE_FIELDS, Pose
 
 DEFAULT_MECHANISM_PATH = Path(__file__).resolve().parents[2] / "configs" / "mechanism.yaml"
@@ -112,6 +113,7 @@ class Mechanism:
 
 
 def _read_pose(sec: Section) -> Pose:
+    frame = Frame(sec.str("frame", Frame.OURS.value, choices=[f.value for f in Frame]))
     values = [
         sec.float(n, minval=-1e5, maxval=1e5)
         if n.endswith("_mm")
@@ -120,7 +122,7 @@ def _read_pose(sec: Section) -> Pose:
     ]
     sec.finish()
     try:
-        return Pose(*values)
+        return pose_from_frame(values, frame)
     except InputError as err:
         raise ConfigError(f"{sec.path}: {sec.where}: {err}") from err
 

@@ -4,8 +4,14 @@ Format (YAML, mm and degrees)::
 
     name: demo                       # optional
     mechanism: ../mechanism.yaml     # optional, relative to this file
+    frame: ours                      # optional: ours (default) or paper
     start_pose: [500.19, 158.33, 1220.0, 1.5, 1.15, 2.3]   # x, y, z mm, α, β, γ deg
     goal_pose:  [455.40, 128.25, 1210.0, 0.31, 2.0, 7.9]
+
+With ``frame: paper`` both poses are read in the paper's axes and angle signs (its eq. 3: first
+coordinate lateral, second along the segment; pitch positive up) and converted to ours by
+``frames.paper_to_ours`` (docs/kinematics.md, "The paper's frame"). ``Scenario`` always holds
+poses in our frame; ``frame`` records how the file wrote them.
 
 Used by ``dockctl plan --scenario`` and by the executor.
 """
@@ -17,6 +23,7 @@ from pathlib import Path
 
 from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.planning._yaml import Section, load_yaml_mapping
+from dockctl.host.planning.frames import Frame, pose_from_frame
 from dockctl.host.planning.pose import Pose
 
 
@@ -30,6 +37,7 @@ class Scenario:
         mechanism_path: the mechanism file named by the scenario (resolved against the
             scenario's directory), or None to use the default.
         source: the scenario file.
+        frame: the frame the file wrote its poses in (the poses here are always ours).
     """
 
     name: str
@@ -37,9 +45,10 @@ class Scenario:
     goal_pose: Pose
     mechanism_path: Path | None = None
     source: str = ""
+    frame: Frame = Frame.OURS
 
 
-def _pose(sec: Section, key: str) -> Pose:
+def _pose(sec: Section, key: str, frame: Frame = Frame.OURS) -> Pose:
     values = sec.list(key)
     if len(values) != 6:
         raise sec.error(
@@ -49,7 +58,7 @@ def _pose(sec: Section, key: str) -> Pose:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise sec.error(key, f"expected numbers, got {v!r}")
     try:
-        return Pose.from_sequence(values)
+        return pose_from_frame(values, frame)
     except InputError as err:
         raise sec.error(key, str(err)) from err
 
@@ -74,12 +83,14 @@ def load_scenario(path: str | Path) -> Scenario:
     mech = top.raw("mechanism", None)
     if mech is not None and not isinstance(mech, str):
         raise top.error("mechanism", f"expected a file path, got {mech!r}")
-    start = _pose(top, "start_pose")
-    goal = _pose(top, "goal_pose")
+    frame = Frame(top.str("frame", Frame.OURS.value, choices=[f.value for f in Frame]))
+    start = _pose(top, "start_pose", frame)
+    goal = _pose(top, "goal_pose", frame)
     top.finish()
     mech_path = (path.parent / mech).resolve() if mech is not None else None
     if mech_path is not None and not mech_path.is_file():
         raise ConfigError(f"{path}: mechanism file {mech!r} not found ({mech_path})")
     return Scenario(
-        name=name, start_pose=start, goal_pose=goal, mechanism_path=mech_path, source=str(path)
+        name=name, start_pose=start, goal_pose=goal, mechanism_path=mech_path, source=str(path),
+        frame=frame,
     )

@@ -93,7 +93,7 @@ def test_bad_input_exit_2_one_line_nothing_written(case: str, tmp_path: Path, ca
 
 def test_unreachable_names_the_joint(tmp_path: Path, capsys) -> None:
     main(["plan", "--scenario", str(PAPER), "--out", str(tmp_path / "o")])
-    assert "J7 would need" in capsys.readouterr().err
+    assert "J6 would need" in capsys.readouterr().err
 
 
 def test_console_script_exit_code(tmp_path: Path) -> None:

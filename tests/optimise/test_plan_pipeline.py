@@ -64,5 +64,5 @@ def test_plan_rejects_bad_input(demo) -> None:
     with pytest.raises(InputError, match="population"):
         plan(sc.start_pose, sc.goal_pose, mech, population=2)
     paper = load_scenario(ROOT / "configs" / "scenarios" / "paper.yaml")
-    with pytest.raises(ReachError, match="J7 would need"):
+    with pytest.raises(ReachError, match="J6 would need"):
         plan(paper.start_pose, paper.goal_pose, mech, population=8, iterations=1)

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from dockctl.host.planning.frames import Frame, ours_to_paper
 from dockctl.host.errors import ConfigError
 from dockctl.host.planning import Axis, load_mechanism, load_scenario
 
@@ -115,13 +116,17 @@ def test_wrong_joint_count(tmp_path: Path) -> None:
 
 
 def test_scenarios_load(paper, demo) -> None:
-    assert paper.start_pose.as_array().tolist() == [500.19, 158.33, 1220.0, 1.91, 1.15, 2.3]
-    assert paper.goal_pose.as_array().tolist() == [455.40, 128.25, 1210.0, 0.31, 6.10, 7.9]
+    # paper.yaml is written in the paper's frame (lateral first, pitch up): ours swaps x/y, -β
+    assert paper.frame is Frame.PAPER and demo.frame is Frame.OURS
+    assert paper.start_pose.as_array().tolist() == [158.33, 500.19, 1220.0, 1.91, -1.15, 2.3]
+    assert paper.goal_pose.as_array().tolist() == [128.25, 455.40, 1210.0, 0.31, -6.10, 7.9]
     assert paper.mechanism_path is None
     assert demo.mechanism_path == (CONFIGS / "mechanism.yaml").resolve()
-    # demo keeps the paper's translations
-    assert demo.start_pose.as_array()[:3].tolist() == paper.start_pose.as_array()[:3].tolist()
-    assert demo.goal_pose.as_array()[:3].tolist() == paper.goal_pose.as_array()[:3].tolist()
+    # demo keeps the paper's printed translations, read in our frame
+    printed_start = ours_to_paper(paper.start_pose.as_array())
+    printed_goal = ours_to_paper(paper.goal_pose.as_array())
+    assert demo.start_pose.as_array()[:3].tolist() == printed_start[:3].tolist()
+    assert demo.goal_pose.as_array()[:3].tolist() == printed_goal[:3].tolist()
 
 
 @pytest.mark.parametrize(

@@ -93,8 +93,10 @@ def test_condition_number_is_one_over_cos_beta(mech, paper_mech, paper) -> None:
 
 def test_paper_scenario_needs_109_mm_of_lift(mech, paper) -> None:
     travel = travel_mm_deg(mech, paper.start_pose.as_array(), paper.goal_pose.as_array())
-    assert travel[6] == pytest.approx(-109.12, abs=0.01)  # J7: more than a full ±50 mm stroke
-    assert travel[2] == pytest.approx(89.12, abs=0.01)
+    # in our frame the paper's pitch-up is β < 0, so J3 (stage 1) drops: more than a full
+    # ±50 mm stroke
+    assert travel[2] == pytest.approx(-109.12, abs=0.01)
+    assert travel[6] == pytest.approx(89.12, abs=0.01)
     # every sign reading of the two pitch angles still needs > 100 mm on one lift joint
     for sb0 in (1, -1):
         for sb1 in (1, -1):
@@ -109,9 +111,11 @@ def test_paper_scenario_needs_109_mm_of_lift(mech, paper) -> None:
 def test_paper_scenario_refused_naming_joint(mech, paper) -> None:
     with pytest.raises(ReachError) as info:
         Evaluator(mech, paper.start_pose, paper.goal_pose)
-    assert str(info.value) == "J7 would need -127.2 mm, stroke is ±50 mm (goal pose)"
-    with pytest.raises(ReachError, match=r"^J6 would need \+53\.7 mm, stroke is ±50 mm"):
-        check_reachable(mech, paper.start_pose.as_array())
+    # the default platform's zero pose sits at the paper's printed numbers read in our frame
+    # (x 478 along, y 143 lateral), ~350 mm from the paper-frame scenario laterally
+    assert str(info.value) == "J6 would need +395.5 mm, stroke is ±50 mm (start pose)"
+    with pytest.raises(ReachError, match=r"^J6 would need \+318\.6 mm, stroke is ±50 mm"):
+        check_reachable(mech, paper.goal_pose.as_array())
 
 
 def test_paper_scenario_reachable_on_paper_model(paper_mech, paper) -> None:

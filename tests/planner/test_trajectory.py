@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from dockctl.host.planning.frames import paper_to_ours
 from dockctl.host.errors import InputError
 from dockctl.host.planning import Evaluator, Layout, PlannerOptions, decode, scale_time
 from dockctl.host.planning.trajectory import control_points
@@ -45,6 +46,7 @@ def test_paper_control_points_are_representable(paper) -> None:
             [468.052, 129.004, 1211.713, 0.428, 5.751, 6.083],
         ]
     )
+    d = paper_to_ours(d)  # printed in the paper's frame, like the scenario
     s, g = paper.start_pose.as_array(), paper.goal_pose.as_array()
     frac = (d - s) / (g - s)
     inc = np.diff(np.vstack([np.zeros(6), frac, np.ones(6)]), axis=0)

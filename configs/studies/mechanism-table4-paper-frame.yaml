@@ -1,0 +1,28 @@
+# The Table 4 platform (configs/mechanism.yaml strokes and limits) with its zero pose where the
+# paper scenario needs it: the paper-frame midpoint of P_ini and P_fin, pitched 3.625 deg. Used by
+# the paper study (configs/studies/paper.yaml) to ask which Table 5 moves fit Table 4 strokes.
+# KYCT test platform: strokes of the paper's Table 4, limits of its section 2.3.2.
+# Units: mm and degrees (joint limits per second, s^2, s^3 in the joint's own unit).
+# Joint table is fixed by the kinematics (docs/kinematics.md): J1 feed x, J2 lateral y,
+# J3 lift z, J4 roll for stage 1; J5-J8 the same for stage 2. Every joint reads zero at zero_pose.
+name: KYCT platform (paper Table 4 strokes), zero pose tilted to the paper scenario
+support_points:            # on the segment axis, segment frame; 2300 mm apart
+  stage1_x_mm: -1150.0
+  stage2_x_mm: 1150.0
+zero_pose:                 # midpoint of the paper P_ini and P_fin (section 3.2), in its frame: tilted
+  frame: paper
+  x_mm: 477.795
+  y_mm: 143.29
+  z_mm: 1215.0
+  alpha_deg: 1.11
+  beta_deg: 3.625
+  gamma_deg: 5.1
+joints:                    # Table 4: ±100 mm, ±50 mm, ±50 mm, ±10°; |v|<=20, |a|<=11, |jerk|<=9
+  - {name: J1, axis: x, half_stroke_mm: 100.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}
+  - {name: J2, axis: y, half_stroke_mm: 50.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}
+  - {name: J3, axis: z, half_stroke_mm: 50.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}
+  - {name: J4, axis: roll, half_stroke_deg: 10.0, max_velocity_deg_s: 20.0, max_accel_deg_s2: 11.0, max_jerk_deg_s3: 9.0}
+  - {name: J5, axis: x, half_stroke_mm: 100.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}
+  - {name: J6, axis: y, half_stroke_mm: 50.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}
+  - {name: J7, axis: z, half_stroke_mm: 50.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}
+  - {name: J8, axis: roll, half_stroke_deg: 10.0, max_velocity_deg_s: 20.0, max_accel_deg_s2: 11.0, max_jerk_deg_s3: 9.0}
