@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "dockctl.host.cli.machine",
     "dockctl.host.cli.replay",
     "dockctl.host.cli.fit",
+    "dockctl.host.cli.study",
 )
 
 

@@ -1,0 +1,121 @@
+"""Run a study's cells as Dask distributed tasks and record every finished one.
+
+By default an in-process ``LocalCluster`` (scheduler and nannies in this process, one worker
+process per core, one thread each, everything bound to 127.0.0.1, no dashboard); with
+``scheduler="tcp://HOST:8786"`` the same tasks go to an existing cluster, whose workers need
+dockctl installed. Results stream back as tasks finish (``distributed.as_completed``) and each
+is appended to DIR/results.jsonl at once (``results.append_row``), so a killed study loses only
+the tasks in flight; a re-run skips every task already recorded. A task that raises is
+recorded as ``failed`` with its error and the others go on.
+"""
+
+from __future__ import annotations
+
+import datetime
+import logging
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from dockctl.host.study.cell import Cell
+from dockctl.host.study.results import RESULTS_FILE, append_row, drop_torn_tail, read_rows
+from dockctl.host.study.task import run_cell
+
+logger = logging.getLogger(__name__)
+
+ProgressFn = Callable[[int, int, int], None]
+"""``progress(done, failed, total)`` after every recorded task."""
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """What one ``run_study`` call did.
+
+    Attributes:
+        total: cells in the grid; skipped: already recorded before this run.
+        done, failed: recorded by this run.
+        wall_s: wall time of this run (cluster start included), s.
+        n_workers: workers of the cluster used.
+    """
+
+    total: int
+    skipped: int
+    done: int
+    failed: int
+    wall_s: float
+    n_workers: int
+
+
+def _one_line(err: BaseException) -> str:
+    text = f"{type(err).__name__}: {err}"
+    return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+
+
+def _client(scheduler: str | None, n_workers: int | None):
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        return Client(scheduler, timeout="10s"), None
+    cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                           processes=True, host="127.0.0.1", dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def run_study(cells: list[Cell], out_dir: Path, scheduler: str | None = None,
+              n_workers: int | None = None, progress: ProgressFn | None = None) -> StudyRun:
+    """Run every cell not yet in ``out_dir/results.jsonl`` and append its row.
+
+    Args:
+        cells: the grid (``Study.cells()``).
+        out_dir: the results directory (created).
+        scheduler: address of an existing Dask scheduler, or None for a LocalCluster.
+        n_workers: LocalCluster workers (default: every core).
+        progress: called after each recorded task.
+    """
+    import time
+
+    from distributed import as_completed
+
+    start = time.perf_counter()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / RESULTS_FILE
+    drop_torn_tail(path)
+    recorded = {row["task"] for row in read_rows(path)}
+    todo = [c for c in cells if c.task_id not in recorded]
+    skipped = len(cells) - len(todo)
+    done = failed = 0
+    if progress is not None:
+        progress(skipped, 0, len(cells))
+    if not todo:
+        return StudyRun(len(cells), skipped, 0, 0, time.perf_counter() - start, 0)
+    client, cluster = _client(scheduler, n_workers)
+    try:
+        n = len(client.scheduler_info(n_workers=-1)["workers"])
+        futures = {client.submit(run_cell, c.as_dict(), key=f"cell-{c.task_id}", pure=False): c
+                   for c in todo}
+        for future in as_completed(futures):
+            cell = futures[future]
+            row = {"task": cell.task_id, "cell": cell.as_dict(), "finished_utc": _now()}
+            if future.status == "finished":
+                row.update(status="ok", error=None, **future.result())
+                done += 1
+            else:
+                err = future.exception()
+                row.update(status="failed", error=_one_line(err), task_wall_s=None, worker=None)
+                logger.warning("task %s failed: %s", cell.task_id, row["error"])
+                failed += 1
+            append_row(path, row)
+            future.release()
+            if progress is not None:
+                progress(skipped + done, failed, len(cells))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return StudyRun(len(cells), skipped, done, failed, time.perf_counter() - start, n)
