@@ -69,17 +69,40 @@ def _first_unique(F: np.ndarray) -> np.ndarray:
     return np.sort(first)
 
 
+KD_TREE_FROM = 1000
+"""Members from which ``crowding_ranks`` counts neighbours with a k-d tree instead of the n × n
+comparison (an unbounded archive reaches thousands of points; the dense way is O(n²) per food
+choice). Bounded archives (<= 100 members + a batch) keep the dense, bit-for-bit path."""
+
+
 def crowding_ranks(F: np.ndarray) -> np.ndarray:
     """MSSA neighbour count: members within ``RANK_RADIUS_FRACTION`` of the range on every axis.
 
     Each point counts itself, so every rank is at least 1.
     """
     span = F.max(axis=0) - F.min(axis=0)
+    if F.shape[0] >= KD_TREE_FROM:
+        return _crowding_ranks_tree(F, span)
     close = np.ones((F.shape[0], F.shape[0]), dtype=bool)
     for k in range(F.shape[1]):
         if span[k] > 0.0:
             close &= np.abs(F[:, k, None] - F[None, :, k]) < span[k] * RANK_RADIUS_FRACTION
     return close.sum(axis=1).astype(float)
+
+
+def _crowding_ranks_tree(F: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """The same count with scipy's cKDTree (Chebyshev distance in span-normalised objectives;
+    a constant objective is dropped). The radius is the largest float below the fraction, so
+    ``<=`` in the tree is the dense test's ``<`` up to rounding of the normalisation."""
+    from scipy.spatial import cKDTree
+
+    live = span > 0.0
+    if not live.any():
+        return np.full(F.shape[0], float(F.shape[0]))
+    U = (F[:, live] - F[:, live].min(axis=0)) / span[live]
+    radius = np.nextafter(RANK_RADIUS_FRACTION, 0.0)
+    counts = cKDTree(U).query_ball_point(U, radius, p=np.inf, return_length=True)
+    return np.asarray(counts, dtype=float)
 
 
 class Archive:

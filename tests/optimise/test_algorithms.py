@@ -109,3 +109,17 @@ def test_unbounded_archive_keeps_every_non_dominated_point() -> None:
     dominated = np.column_stack([f1 + 0.1, 1.1 - f1])
     unbounded.update(X, dominated, G, rng)
     assert len(unbounded) == 500
+
+
+def test_crowding_ranks_tree_counts_like_the_dense_test() -> None:
+    from dockctl.host.optimise import archive as arch
+
+    rng = np.random.default_rng(3)
+    F = np.column_stack([rng.random(1500), rng.integers(0, 40, 1500) / 7.0, np.zeros(1500)])
+    tree = arch.crowding_ranks(F)
+    span = F.max(axis=0) - F.min(axis=0)
+    close = np.ones((1500, 1500), dtype=bool)
+    for k in range(2):
+        close &= np.abs(F[:, k, None] - F[None, :, k]) < span[k] * arch.RANK_RADIUS_FRACTION
+    dense = close.sum(axis=1)
+    assert np.array_equal(tree, dense)
