@@ -122,13 +122,20 @@ def tmax_sweep(seed: int, population: int, iterations: int,
 
 def overhead(population: int, iterations: int = 100) -> None:
     """Per-iteration cost of each optimiser itself, on a nearly free 3-objective problem."""
-    from dockctl.host.optimise import BoxProblem, make_algorithm, run
+    from pymoo.core.problem import Problem
 
-    def evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        F = np.stack([X[:, 0], 1 - np.sqrt(X[:, 0]) + X[:, 1:].mean(1), X[:, 2]], axis=1)
-        return F, np.full((len(X), 5), -1.0)
+    from dockctl.host.optimise import make_algorithm, run
 
-    problem = BoxProblem(evaluate, np.zeros(42), np.ones(42), 3, 5)
+    class Trivial(Problem):
+        def __init__(self) -> None:
+            super().__init__(n_var=42, n_obj=3, n_ieq_constr=5, xl=0.0, xu=1.0)
+
+        def _evaluate(self, X, out, *args, **kwargs):
+            out["F"] = np.stack([X[:, 0], 1 - np.sqrt(X[:, 0]) + X[:, 1:].mean(1), X[:, 2]],
+                                axis=1)
+            out["G"] = np.full((len(X), 5), -1.0)
+
+    problem = Trivial()
     print(f"\noptimiser overhead (trivial evaluator, population {population}, 42 variables):")
     for name in ("ssa", "lcssa", "nsga2"):
         start = time.perf_counter()

@@ -8,7 +8,7 @@ from the archive, followers in a chain) with the same archive (``host/optimise/a
 the same nearly free 3-objective, 42-variable problem (the one of ``bench_planner.py
 --overhead``), so the difference is the framework: pymoo's ``Population``/``Individual``
 objects, its ``Evaluator`` and ``Problem.evaluate`` checks, ``minimize``'s termination and
-callback, against ``host/optimise/base.py: run``. Prints ms per iteration of each.
+callback, against ``host/optimise/base.py: run`` (which takes the same pymoo ``Problem``). Prints ms per iteration of each.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from pymoo.optimize import minimize
 
 from dockctl.host.optimise import make_algorithm, run
 from dockctl.host.optimise.archive import Archive
-from dockctl.host.optimise.base import BoxProblem
 from dockctl.host.optimise.ssa import c1_coefficient, follow_chain
 
 
@@ -90,7 +89,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     print(f"load before {os.getloadavg()}")
-    box = BoxProblem(_evaluate, np.zeros(42), np.ones(42), 3, 5)
+    box = Trivial()
     ours, theirs = [], []
     for rep in range(args.repeats):
         t0 = time.perf_counter()

@@ -2,7 +2,7 @@
 
 Usage::
 
-    problem = BoxProblem(evaluate, xl, xu, n_obj=3, n_constr=m)
+    problem = TrajectoryProblem(evaluator)      # any pymoo Problem (vectorised)
     result = run(problem, make_algorithm("lcssa", population=300), iterations=500, seed=0)
     i = average_optimal_index(result.F)
 
@@ -19,7 +19,6 @@ from dockctl.host.optimise.base import (
     DEFAULT_ITERATIONS,
     DEFAULT_POPULATION,
     Algorithm,
-    BoxProblem,
     OptimiseResult,
     run,
 )
@@ -79,7 +78,6 @@ __all__ = [
     "DEFAULT_WEIGHTS",
     "Algorithm",
     "AlgorithmName",
-    "BoxProblem",
     "OptimiseResult",
     "average_optimal_index",
     "make_algorithm",

@@ -1,11 +1,16 @@
 """The optimiser split, after pymoo: problem (what a point costs), algorithm (how the swarm moves),
 termination (an iteration count) and result.
 
-``BoxProblem`` wraps any vectorised ``evaluate(X) -> (F, G)`` (the planner's, or a pymoo test
-problem's). ``Algorithm.setup`` evaluates the initial population, ``Algorithm.step`` runs one
-iteration; ``run`` drives both and returns a frozen ``OptimiseResult``. Every random draw comes
-from one ``numpy.random.Generator`` seeded once, so the same seed gives the same result bit for
-bit.
+The problem is a pymoo ``Problem`` (vectorised; the planner's ``TrajectoryProblem``, or any of
+pymoo's test problems such as ZDT1): one problem type, no adapter of our own.
+``Algorithm.setup`` evaluates the initial population, ``Algorithm.step`` runs one iteration;
+``run`` drives both and returns a frozen ``OptimiseResult``. Every random draw comes from one
+``numpy.random.Generator`` seeded once, so the same seed gives the same result bit for bit.
+
+Why the swarms are not pymoo ``Algorithm`` subclasses run by ``pymoo.optimize.minimize``:
+measured, MSSA's moves on the same archive cost 2.7× more per iteration that way
+(``benchmarks/bench_pymoo_swarm.py``, docs/planner.md "Optimisers"): pymoo's ``Population``
+objects, its evaluator and its own optimum archive on every generation.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from pymoo.core.problem import Problem
 from dockctl.host.optimise.archive import Archive
 
 EvaluateFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -28,47 +34,17 @@ DEFAULT_ITERATIONS = 500
 here on a quiet machine, 10–12 s at load 2–3 (docs/planner.md)."""
 
 
-@dataclass(frozen=True)
-class BoxProblem:
-    """A box-bounded, vectorised multi-objective problem.
-
-    Args:
-        evaluate: ``X (n, n_var) -> (F (n, n_obj), G (n, n_constr))``, ``G <= 0`` feasible.
-        xl, xu: lower and upper bounds of the decision vector (n_var,), ``xl < xu``.
-        n_obj: number of objectives; n_constr: number of inequality constraints.
-    """
-
-    evaluate: EvaluateFn
-    xl: np.ndarray
-    xu: np.ndarray
-    n_obj: int
-    n_constr: int
-
-    @property
-    def n_var(self) -> int:
-        return int(self.xl.shape[0])
-
-    @classmethod
-    def from_pymoo(cls, problem) -> BoxProblem:
-        """Wrap a pymoo ``Problem`` (used for the test problems ZDT1, DTLZ2, ...)."""
-        n_constr = int(problem.n_ieq_constr)
-
-        def evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            out = problem.evaluate(X, return_values_of=["F", "G"], return_as_dictionary=True)
-            G = out.get("G")
-            if G is None or n_constr == 0:
-                G = np.zeros((X.shape[0], 0))
-            return np.asarray(out["F"], dtype=float), np.asarray(G, dtype=float)
-
-        xl, xu = problem.bounds()
-        return cls(evaluate, np.asarray(xl, float), np.asarray(xu, float), int(problem.n_obj),
-                   n_constr)
+def problem_bounds(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """``(xl, xu)`` of a pymoo problem as float arrays of shape (n_var,)."""
+    xl, xu = problem.bounds()
+    return (np.broadcast_to(np.asarray(xl, dtype=float), (problem.n_var,)).copy(),
+            np.broadcast_to(np.asarray(xu, dtype=float), (problem.n_var,)).copy())
 
 
 class CountingProblem:
     """Counts evaluations and feeds every evaluated point into the shared archive."""
 
-    def __init__(self, problem: BoxProblem, archive: Archive, rng: np.random.Generator) -> None:
+    def __init__(self, problem: Problem, archive: Archive, rng: np.random.Generator) -> None:
         self.problem = problem
         self.archive = archive
         self.rng = rng
@@ -78,8 +54,11 @@ class CountingProblem:
                  ) -> tuple[np.ndarray, np.ndarray]:
         """Evaluate a batch; with ``update_archive=False`` the caller merges it later
         (``self.archive.update``), e.g. once per iteration."""
-        F, G = self.problem.evaluate(X)
-        F = np.asarray(F, dtype=float)
+        out = self.problem.evaluate(X, return_values_of=["F", "G"], return_as_dictionary=True)
+        F = np.asarray(out["F"], dtype=float)
+        G = out.get("G")
+        if G is None or self.problem.n_ieq_constr == 0:
+            G = np.zeros((X.shape[0], 0))
         G = np.asarray(G, dtype=float).reshape(X.shape[0], -1)
         self.n_eval += X.shape[0]
         if update_archive:
@@ -117,18 +96,20 @@ class Algorithm(ABC):
         self.population = population
         self.archive_size = archive_size
 
-    def setup(self, problem: BoxProblem, seed: int, initial_X: np.ndarray | None = None) -> None:
+    def setup(self, problem: Problem, seed: int, initial_X: np.ndarray | None = None) -> None:
         """Seed the generator, draw the initial population (after ``initial_X`` rows) and
         evaluate it."""
         self.problem = problem
+        self.xl, self.xu = problem_bounds(problem)
         self.rng = np.random.default_rng(seed)
-        self.archive = Archive(self.archive_size, problem.n_var, problem.n_obj, problem.n_constr)
+        self.archive = Archive(self.archive_size, problem.n_var, problem.n_obj,
+                               problem.n_ieq_constr)
         self.evaluate = CountingProblem(problem, self.archive, self.rng)
-        X = self.rng.random((self.population, problem.n_var)) * (problem.xu - problem.xl)
-        X += problem.xl
+        X = self.rng.random((self.population, problem.n_var)) * (self.xu - self.xl)
+        X += self.xl
         if initial_X is not None and len(initial_X):
             n0 = min(len(initial_X), self.population)
-            X[:n0] = np.clip(initial_X[:n0], problem.xl, problem.xu)
+            X[:n0] = np.clip(initial_X[:n0], self.xl, self.xu)
         self._initialise(X)
 
     @abstractmethod
@@ -141,14 +122,14 @@ class Algorithm(ABC):
 
     # --- helpers shared by the swarms ---------------------------------------------------
     def to_unit(self, X: np.ndarray) -> np.ndarray:
-        return (X - self.problem.xl) / (self.problem.xu - self.problem.xl)
+        return (X - self.xl) / (self.xu - self.xl)
 
     def from_unit(self, U: np.ndarray) -> np.ndarray:
-        return self.problem.xl + np.clip(U, 0.0, 1.0) * (self.problem.xu - self.problem.xl)
+        return self.xl + np.clip(U, 0.0, 1.0) * (self.xu - self.xl)
 
 
 def run(
-    problem: BoxProblem,
+    problem: Problem,
     algorithm: Algorithm,
     iterations: int,
     seed: int,

@@ -9,7 +9,7 @@ also goes into the shared bounded archive, so all three algorithms return the sa
 from __future__ import annotations
 
 import numpy as np
-from dockctl.host.optimise.base import Algorithm, CountingProblem
+from dockctl.host.optimise.base import Algorithm, CountingProblem, problem_bounds
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.problem import Problem
 
@@ -19,7 +19,8 @@ class _PymooProblem(Problem):
 
     def __init__(self, evaluate: CountingProblem) -> None:
         p = evaluate.problem
-        super().__init__(n_var=p.n_var, n_obj=p.n_obj, n_ieq_constr=p.n_constr, xl=p.xl, xu=p.xu)
+        xl, xu = problem_bounds(p)
+        super().__init__(n_var=p.n_var, n_obj=p.n_obj, n_ieq_constr=p.n_ieq_constr, xl=xl, xu=xu)
         self._eval = evaluate
 
     def _evaluate(self, X, out, *args, **kwargs):

@@ -23,7 +23,6 @@ from dockctl.host.optimise import (
     DEFAULT_ITERATIONS,
     DEFAULT_POPULATION,
     DEFAULT_WEIGHTS,
-    BoxProblem,
     OptimiseResult,
     make_algorithm,
     normalised_scores,
@@ -35,7 +34,7 @@ from dockctl.host.optimise.selection import parse_select
 from dockctl.host.planning.constraints import time_scale_factor
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.planning.pose import Pose
-from dockctl.host.planning.problem import Evaluator, PlannerOptions
+from dockctl.host.planning.problem import Evaluator, PlannerOptions, TrajectoryProblem
 from dockctl.host.planning.trajectory import SHAPE_MIN, Trajectory, scale_time
 from dockctl.host.planning.verified import LazyVerifier, VerifiedPoint, verify_point
 
@@ -306,8 +305,7 @@ def plan(
     if evaluator.options.t_max_s < bound.T_bound_s:
         raise InputError(f"t_max {evaluator.options.t_max_s:g} s is below the time-optimal bound "
                          f"{bound.T_bound_s:.3f} s of this move: no trajectory can make it")
-    xl, xu = evaluator.bounds()
-    problem = BoxProblem(evaluator.evaluate, xl, xu, 3, evaluator.evaluate(xl[None])[1].shape[1])
+    problem = TrajectoryProblem(evaluator)
     seeds, seed_evals = np.empty((0, evaluator.n_var)), 0
     if seeding:
         seed_rng = np.random.default_rng([seed, 1])

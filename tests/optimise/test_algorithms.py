@@ -7,7 +7,9 @@ import pytest
 from pymoo.indicators.igd import IGD
 from pymoo.problems import get_problem
 
-from dockctl.host.optimise import AlgorithmName, BoxProblem, make_algorithm, run
+from pymoo.core.problem import Problem
+
+from dockctl.host.optimise import AlgorithmName, make_algorithm, run
 from dockctl.host.optimise.archive import Archive, non_dominated_mask
 from dockctl.host.optimise.lcssa import levy_steps, mantegna_sigma_u, selection_probability
 from dockctl.host.optimise.ssa import c1_coefficient
@@ -15,20 +17,25 @@ from dockctl.host.optimise.ssa import c1_coefficient
 NAMES = [a.value for a in AlgorithmName]
 
 
-def _zdt1() -> tuple[BoxProblem, np.ndarray]:
+def _zdt1() -> tuple[Problem, np.ndarray]:
     problem = get_problem("zdt1", n_var=10)
-    return BoxProblem.from_pymoo(problem), problem.pareto_front()
+    return problem, problem.pareto_front()
 
 
-def _constrained() -> BoxProblem:
+class _Constrained(Problem):
     """Two objectives with one constraint cutting the box: x0 + x1 >= 0.5."""
 
-    def evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        F = np.stack([X[:, 0], 1.0 - np.sqrt(np.clip(X[:, 0], 0, 1)) + X[:, 2:].sum(1)], axis=1)
-        G = (0.5 - X[:, 0] - X[:, 1])[:, None]
-        return F, G
+    def __init__(self) -> None:
+        super().__init__(n_var=5, n_obj=2, n_ieq_constr=1, xl=np.zeros(5), xu=np.ones(5))
 
-    return BoxProblem(evaluate, np.zeros(5), np.ones(5), 2, 1)
+    def _evaluate(self, X, out, *args, **kwargs):
+        out["F"] = np.stack([X[:, 0], 1.0 - np.sqrt(np.clip(X[:, 0], 0, 1)) + X[:, 2:].sum(1)],
+                            axis=1)
+        out["G"] = (0.5 - X[:, 0] - X[:, 1])[:, None]
+
+
+def _constrained() -> Problem:
+    return _Constrained()
 
 
 @pytest.mark.parametrize("name", NAMES)
