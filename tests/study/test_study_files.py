@@ -75,6 +75,6 @@ def test_grid_and_overrides(tmp_path: Path) -> None:
 def test_the_paper_study_file_loads() -> None:
     study = load_study(SCENARIOS.parent / "studies" / "paper.yaml")
     assert study.algorithms == ("lcssa", "ssa") and study.seeding == ("ruckig", "none")
-    assert study.archive_sizes == (0,) and len(study.seeds) == 20
+    assert study.archive_sizes == (500,) and len(study.seeds) == 20
     assert {(b.population, b.iterations) for b in study.budgets} == {(300, 500)}
     assert len(study.cells()) == 80
