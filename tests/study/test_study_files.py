@@ -78,3 +78,16 @@ def test_the_paper_study_file_loads() -> None:
     assert study.archive_sizes == (500,) and len(study.seeds) == 20
     assert {(b.population, b.iterations) for b in study.budgets} == {(300, 500)}
     assert len(study.cells()) == 80
+
+
+def test_study_verb_imports_light() -> None:
+    """Building the CLI parser must not import dask or the planner (every verb pays for it)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, dockctl.host.cli.study; "
+            "print([m for m in ('dask', 'distributed', 'matplotlib', 'pymoo', 'scipy') "
+            "if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.strip()
+    assert out == "[]"
