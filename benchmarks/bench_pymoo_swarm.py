@@ -8,7 +8,8 @@ from the archive, followers in a chain) with the same archive (``host/optimise/a
 the same nearly free 3-objective, 42-variable problem (the one of ``bench_planner.py
 --overhead``), so the difference is the framework: pymoo's ``Population``/``Individual``
 objects, its ``Evaluator`` and ``Problem.evaluate`` checks, ``minimize``'s termination and
-callback, against ``host/optimise/base.py: run`` (which takes the same pymoo ``Problem``). Prints ms per iteration of each.
+callback, against ``host/optimise/base.py: run`` (which takes the same pymoo ``Problem``).
+Prints ms per iteration of each.
 """
 
 from __future__ import annotations

@@ -93,7 +93,8 @@ def parse_seeds(value: object, where: str = "seeds") -> tuple[int, ...]:
         try:
             lo, hi = int(a), int(b if sep else a)
         except ValueError:
-            raise InputError(f"{where}: expected A-B or a list of integers, got {value!r}") from None
+            raise InputError(
+                f"{where}: expected A-B or a list of integers, got {value!r}") from None
         seeds = list(range(lo, hi + 1))
     elif isinstance(value, int) and not isinstance(value, bool):
         seeds = [value]
