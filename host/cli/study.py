@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import shlex
 import sys
 from pathlib import Path
 
@@ -82,8 +83,9 @@ def run_study_command(args: argparse.Namespace) -> int:
     if not args.no_report:
         from dockctl.host.study.report import write_report
 
-        report = write_report(study, out, command=" ".join(["dockctl", *sys.argv[2:]])
-                              if sys.argv[1:2] == ["study"] else f"dockctl study {args.study}")
+        command = (shlex.join(["dockctl", "study", *sys.argv[2:]])
+                   if sys.argv[1:2] == ["study"] else f"dockctl study {args.study}")
+        report = write_report(study, out, command=command)
     print(f"{run.total} tasks: {run.skipped} already recorded, {run.done} done, {run.failed} "
           f"failed in {run.wall_s:.1f} s on {run.n_workers} workers; results "
           f"{out / 'results.jsonl'}" + (f"; report {report}" if report else ""))

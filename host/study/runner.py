@@ -59,6 +59,10 @@ def _now() -> str:
 def _client(scheduler: str | None, n_workers: int | None):
     from distributed import Client, LocalCluster
 
+    # distributed sets its loggers to INFO on import; the study's own output is the bar and
+    # the summary line
+    for name in ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core"):
+        logging.getLogger(name).setLevel(logging.WARNING)
     if scheduler is not None:
         return Client(scheduler, timeout="10s"), None
     cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
