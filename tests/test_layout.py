@@ -15,6 +15,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 OURS = {"host", "protocol", "virtual_axes"}
+DATA = {"configs"}  # package data only (dockctl.configs), no code
 ALLOWED = {"protocol": set(), "host": {"protocol"}, "virtual_axes": {"protocol"}}
 
 
@@ -61,9 +62,9 @@ def test_every_package_is_installed() -> None:
     config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]
     listed = set(config["setuptools"]["packages"])
     found = {"dockctl." + ".".join(p.parent.relative_to(ROOT).parts)
-             for top in OURS for p in (ROOT / top).rglob("__init__.py")}
+             for top in OURS | DATA for p in (ROOT / top).rglob("__init__.py")}
     assert found == listed
-    assert config["setuptools"]["package-dir"] == {f"dockctl.{t}": t for t in OURS}
+    assert config["setuptools"]["package-dir"] == {f"dockctl.{t}": t for t in OURS | DATA}
 
 
 def test_walker_sees_a_wrong_edge(tmp_path: Path) -> None:

@@ -21,6 +21,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
+from dockctl.virtual_axes.config import find_default_config
 from dockctl.virtual_axes.drive_set import LOCAL_UDP_GROUP, DriveSet
 from dockctl.virtual_axes.errors import VirtualAxesError
 from dockctl.virtual_axes.runtime import LoopStats
@@ -44,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--port", type=int, default=None, help="udp_multicast port (required for udp_multicast)"
     )
     parser.add_argument("--bitrate", type=int, default=None, help="bitrate for real interfaces")
-    parser.add_argument("--config", default=None, help="YAML drive configuration")
+    parser.add_argument("--config", default=None, help="YAML drive configuration (default: "
+                        "./configs/virtual-drives.yaml, else the packaged one)")
     parser.add_argument(
         "--status-period-s",
         type=float,
@@ -95,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
-            drive_set = DriveSet(bus_kwargs_from(args), config=args.config)
+            config = args.config or find_default_config()  # ./configs/, else packaged
+            drive_set = DriveSet(bus_kwargs_from(args), config=config)
         except VirtualAxesError as err:
             print(f"virtual-axes: {err}", file=sys.stderr)
             return 2

@@ -24,6 +24,7 @@ import dataclasses
 import enum
 import random
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -387,6 +388,29 @@ def load_config(path: str | Path | None = None) -> DriveSetConfig:
     return config_from_dict(raw)
 
 
+DEFAULT_CONFIG_NAME = "virtual-drives.yaml"
+
+
+def find_default_config(cwd: str | Path | None = None) -> Path:
+    """The default drive configuration: ``./configs/virtual-drives.yaml``, else the packaged one.
+
+    The same order as the host's config lookup (after the command line): the working
+    directory's ``configs/`` folder, then the package data of ``dockctl.configs`` read through
+    ``importlib.resources`` (this package imports nothing of the host).
+
+    Raises:
+        ConfigError: neither exists (a broken install).
+    """
+    local = (Path.cwd() if cwd is None else Path(cwd)) / "configs" / DEFAULT_CONFIG_NAME
+    if local.is_file():
+        return local.resolve()
+    packaged = resources.files("dockctl.configs") / DEFAULT_CONFIG_NAME
+    if isinstance(packaged, Path) and packaged.is_file():
+        return packaged
+    raise ConfigError(f"{DEFAULT_CONFIG_NAME}: no such file; searched {local}, "
+                      f"packaged dockctl.configs/{DEFAULT_CONFIG_NAME}")
+
+
 def replace_axis(config: DriveSetConfig, name: str, **changes: Any) -> DriveSetConfig:
     """A copy of ``config`` with fields of one axis changed (for tests)."""
     axes = tuple(dataclasses.replace(a, **changes) if a.name == name else a for a in config.axes)
@@ -400,6 +424,7 @@ __all__ = [
     "DriveSetConfig",
     "EncoderLocation",
     "config_from_dict",
+    "find_default_config",
     "load_config",
     "replace_axis",
 ]

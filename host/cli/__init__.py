@@ -1,8 +1,18 @@
-"""The operator CLI ``dockctl``: one argparse sub-command per verb.
+"""dockctl plans and drives the docking of a cylindrical segment on the dual 2-PPPR mechanism.
 
-Each module in ``COMMAND_MODULES`` exposes ``register(subparsers)`` and sets ``func`` on its
-parser; plugins (for example ``dockctl virtual-axes`` from ``virtual_axes``) come in through the
-``dockctl.commands`` entry-point group, so host/ never imports virtual_axes/.
+It plans a jerk-limited trajectory from the current pose to a goal, streams it to the eight
+CANopen drives (J1-J8), watches every drive and stops them all at once on any fault, and records
+each run to an MCAP file you can replay, compare, export as a CAN log or open in Foxglove.
+
+Start with:
+  dockctl config init                          copy the default configs into ./configs to edit
+  dockctl plan --scenario configs/scenarios/demo.yaml --out out/demo
+                                               plan a dock offline (profile, figures)
+  dockctl dock --goal 480,144,1216,0,0.1,0     home, plan from the measured pose and dock
+
+With no bus options every command runs on eight embedded virtual drives (no hardware). Configs
+come from the command line, else ./configs/, else the packaged defaults; recordings go to
+./recordings/. Exit codes: 0 done, 2 bad input, 3 motion aborted, 4 bus or drive not reachable.
 """
 
 from __future__ import annotations
@@ -11,16 +21,17 @@ import argparse
 import importlib
 import logging
 import sys
-from importlib.metadata import entry_points
+from importlib.metadata import PackageNotFoundError, entry_points, version
 
-from dockctl.host import __version__
-from dockctl.host.errors import DockctlError
+from dockctl.host.configuration.files import forget_resolved_configs, resolved_configs_line
+from dockctl.host.errors import DockctlError, MotionAborted
 
 COMMAND_MODULES = (
     "dockctl.host.cli.plan",
     "dockctl.host.cli.machine",
     "dockctl.host.cli.replay",
     "dockctl.host.cli.fit",
+    "dockctl.host.cli.config",
 )
 
 
@@ -28,10 +39,22 @@ COMMAND_MODULES = (
 MOTION_VERBS = frozenset({"home", "jog", "dock", "estop", "reset", "replay"})
 
 
+def _version() -> str:
+    """The installed distribution's version (importlib.metadata), else the source's."""
+    try:
+        return version("dockctl")
+    except PackageNotFoundError:  # pragma: no cover - running from an uninstalled checkout
+        from dockctl.host import __version__
+
+        return __version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every available sub-command."""
-    parser = argparse.ArgumentParser(prog="dockctl", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"dockctl {__version__}")
+    parser = argparse.ArgumentParser(
+        prog="dockctl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--version", action="version", version=f"dockctl {_version()}")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv: DEBUG)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
@@ -56,19 +79,34 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    forget_resolved_configs()
     try:
         if args.command in MOTION_VERBS:
             from dockctl.host.executor.priority import raised_priority
 
             with raised_priority():
-                return int(args.func(args) or 0)
-        return int(args.func(args) or 0)
-    except DockctlError as err:
+                code = int(args.func(args) or 0)
+        else:
+            code = int(args.func(args) or 0)
+    except MotionAborted as err:
+        _print_configs(args.command)
+        print(f"dockctl {args.command}: {err}", file=sys.stderr)
+        return err.exit_code
+    except DockctlError as err:  # bad input or no bus: one line, nothing else
         print(f"dockctl {args.command}: {err}", file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt:
         print(f"dockctl {args.command}: interrupted", file=sys.stderr)
         return 130
+    _print_configs(args.command)
+    return code
+
+
+def _print_configs(command: str) -> None:
+    """One stderr line naming the config files the run read (also in the recording)."""
+    used = resolved_configs_line()
+    if used:
+        print(f"dockctl {command}: {used}", file=sys.stderr)
 
 
 if __name__ == "__main__":  # pragma: no cover

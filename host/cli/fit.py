@@ -12,7 +12,6 @@ import json
 from pathlib import Path
 
 from dockctl.host.errors import InputError
-from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -53,8 +52,7 @@ def run_fit(args: argparse.Namespace) -> int:
         raise InputError(f"--trials: at most 100000, got {options.trials}")
     encoder = None if args.encoder_pose is None else parse_pose(args.encoder_pose,
                                                                 "encoder-pose")
-    mechanism = load_mechanism(Path(args.mechanism) if args.mechanism else
-                               DEFAULT_MECHANISM_PATH)
+    mechanism = load_mechanism(args.mechanism)  # None: found by find_config
     result = fit_measurement(load_measurement(args.file), mechanism, options, encoder)
     if args.json:
         print(json.dumps(result.to_json(), indent=1))

@@ -20,7 +20,7 @@ import numpy as np
 from dockctl.host.cli.args import parse_choice, parse_float, parse_int, parse_pose
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import InputError, MotionAborted
-from dockctl.host.executor.config import DEFAULT_MACHINE_PATH, load_machine_config
+from dockctl.host.executor.config import load_machine_config
 from dockctl.host.executor.dock import (
     ALGORITHMS,
     POSE_KEYS,
@@ -40,7 +40,6 @@ from dockctl.host.executor.operations import (
 )
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose, check_reachable, load_mechanism, load_scenario
-from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH
 from dockctl.host.planning.output import load_plan
 from dockctl.host.recording import (
     EventKind,
@@ -129,8 +128,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 # ---- helpers -----------------------------------------------------------------------------
 def _configs(args):
-    mech = load_mechanism(args.mechanism or DEFAULT_MECHANISM_PATH)
-    cfg = load_machine_config(args.machine or DEFAULT_MACHINE_PATH)
+    mech = load_mechanism(args.mechanism)
+    cfg = load_machine_config(args.machine)
     return mech, cfg
 
 

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 from dockctl.host.errors import InputError
 from dockctl.host.optimise import DEFAULT_ITERATIONS, DEFAULT_POPULATION, AlgorithmName
-from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH, load_mechanism
+from dockctl.host.planning.mechanism import load_mechanism
 from dockctl.host.planning.output import DEFAULT_PERIOD_S, check_output_dir, write_plan
 from dockctl.host.planning.pose import Pose
 from dockctl.host.planning.scenario import load_scenario
@@ -129,7 +129,7 @@ def _poses_and_mechanism(args: argparse.Namespace):
         mech_path = None
     if args.mechanism is not None:
         mech_path = Path(args.mechanism)
-    return start, goal, load_mechanism(mech_path or DEFAULT_MECHANISM_PATH)
+    return start, goal, load_mechanism(mech_path)
 
 
 def summary(result: PlanResult, out: Path | None) -> dict:

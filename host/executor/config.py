@@ -11,14 +11,15 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from dockctl.host.configuration.files import find_config
 from dockctl.host.planning._yaml import Section, load_yaml_mapping
 from dockctl.protocol.cia402 import HomingMethod
 from dockctl.protocol.joints import JOINT_NAMES, JOINTS
 from dockctl.protocol.timing import SUPPORTED_PERIODS_US
 
-DEFAULT_MACHINE_PATH = Path(__file__).resolve().parents[2] / "configs" / "machine.yaml"
+MACHINE_CONFIG = "machine.yaml"  # found by find_config: option, ./configs/, packaged
 #: Virtual drive configuration the embedded backend starts with (segment rigid, un-homed).
-DEFAULT_VIRTUAL_DRIVES_PATH = DEFAULT_MACHINE_PATH.parent / "virtual-drives.yaml"
+VIRTUAL_DRIVES_CONFIG = "virtual-drives.yaml"
 
 
 @dataclass(frozen=True)
@@ -130,12 +131,13 @@ def _bool(sec: Section, key: str) -> bool:
     return value
 
 
-def load_machine_config(path: str | Path = DEFAULT_MACHINE_PATH) -> MachineConfig:
+def load_machine_config(path: str | Path | None = None) -> MachineConfig:
     """Read ``configs/machine.yaml``.
 
     Raises:
         ConfigError: missing file, malformed YAML, unknown key, value out of bounds.
     """
+    path = find_config(MACHINE_CONFIG, path, option="--machine").path
     root = Section(load_yaml_mapping(path), path, "")
     node_ids = root.raw("node_ids")
     if not (isinstance(node_ids, list) and len(node_ids) == 8

@@ -18,7 +18,8 @@ import can
 from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.state import Machine, MachineState, StateChange
 from dockctl.host.errors import BusError, MotionAborted
-from dockctl.host.executor.config import DEFAULT_VIRTUAL_DRIVES_PATH, MachineConfig
+from dockctl.host.configuration.files import find_config
+from dockctl.host.executor.config import VIRTUAL_DRIVES_CONFIG, MachineConfig
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
 from dockctl.host.executor.safety import Safety
 from dockctl.host.planning.mechanism import Mechanism
@@ -66,7 +67,8 @@ class Session:
         self.backend = None
         if bus.embedded:
             backend_cls = load_embedded_backend()
-            self.backend = backend_cls(backend_config or DEFAULT_VIRTUAL_DRIVES_PATH)
+            drives = find_config(VIRTUAL_DRIVES_CONFIG, backend_config, option="--drive-config")
+            self.backend = backend_cls(drives.path)
             kwargs = self.backend.start()
             try:
                 raw_bus = can.Bus(**kwargs)

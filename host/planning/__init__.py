@@ -52,7 +52,6 @@ from dockctl.host.planning.kinematics import (
     travel_mm_deg,
 )
 from dockctl.host.planning.mechanism import (
-    DEFAULT_MECHANISM_PATH,
     JOINT_NAMES,
     JOINT_UNITS,
     Axis,
@@ -74,7 +73,6 @@ from dockctl.host.planning.trajectory import Layout, Trajectory, decode, scale_t
 
 __all__ = [
     "CONSTRAINT_NAMES",
-    "DEFAULT_MECHANISM_PATH",
     "JOINT_NAMES",
     "JOINT_UNITS",
     "OBJECTIVE_NAMES",

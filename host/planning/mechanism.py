@@ -13,12 +13,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from dockctl.host.configuration.files import find_config
 from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.planning._yaml import Section, load_yaml_mapping
 from dockctl.host.planning.pose import POSE_FIELDS, Pose
 
-DEFAULT_MECHANISM_PATH = Path(__file__).resolve().parents[2] / "configs" / "mechanism.yaml"
-"""The shipped default platform (paper Table 4 strokes)."""
+MECHANISM_CONFIG = "mechanism.yaml"
+"""The default platform (paper Table 4 strokes), found by ``find_config``."""
 
 JOINT_NAMES = ("J1", "J2", "J3", "J4", "J5", "J6", "J7", "J8")
 JOINT_UNITS = ("mm", "mm", "mm", "deg", "mm", "mm", "mm", "deg")
@@ -154,11 +156,11 @@ def _read_joint(sec: Section, index: int) -> JointSpec:
     return spec
 
 
-def load_mechanism(path: str | Path = DEFAULT_MECHANISM_PATH) -> Mechanism:
+def load_mechanism(path: str | Path | None = None) -> Mechanism:
     """Load and check a mechanism YAML file.
 
     Args:
-        path: the YAML file (default ``configs/mechanism.yaml``).
+        path: the YAML file (default: ``mechanism.yaml`` found by ``find_config``).
 
     Returns:
         The frozen Mechanism.
@@ -167,7 +169,7 @@ def load_mechanism(path: str | Path = DEFAULT_MECHANISM_PATH) -> Mechanism:
         ConfigError: missing file, malformed YAML, unknown or missing key, a value that is not a
             finite number within its bounds, or a joint table not in the fixed J1..J8 order.
     """
-    path = Path(path)
+    path = find_config(MECHANISM_CONFIG, path, option="--mechanism").path
     top = Section(load_yaml_mapping(path), path, "")
     name = top.str("name", "")
     support = top.section("support_points")

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from dockctl.host.configuration.files import find_config
 from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.planning._yaml import Section, load_yaml_mapping
 from dockctl.host.planning.pose import Pose
@@ -68,7 +69,7 @@ def load_scenario(path: str | Path) -> Scenario:
         ConfigError: missing file, malformed YAML, unknown key, a pose that is not six finite
             numbers.
     """
-    path = Path(path)
+    path = find_config(f"scenarios/{Path(path).name}", path, option="--scenario").path
     top = Section(load_yaml_mapping(path), path, "")
     name = top.str("name", path.stem)
     mech = top.raw("mechanism", None)

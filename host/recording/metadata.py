@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from dockctl.host import __version__
+from dockctl.host.configuration.files import resolved_configs
 from dockctl.host.recording.encode import dumps
 from dockctl.host.recording.errors import RecordingError
 
@@ -56,7 +57,12 @@ class RecordingMetadata:
         if not isinstance(config, Mapping):
             raise TypeError(f"config must be a mapping or a dataclass, not {type(config).__name__}")
         cfg = {str(k): dumps(v).decode() for k, v in config.items()}
-        return {"dockctl": dockctl, "config": cfg}
+        return {"dockctl": dockctl, "config": cfg, "configs": configs_record()}
+
+
+def configs_record() -> dict[str, str]:
+    """MCAP metadata ``configs``: each config file read so far, ``name -> "path (source)"``."""
+    return {c.name: f"{c.path} ({c.source.value})" for c in resolved_configs()}
 
 
 def default_recording_path(

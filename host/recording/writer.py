@@ -32,7 +32,7 @@ import can
 from dockctl.host.recording import channels as ch
 from dockctl.host.recording import encode as enc
 from dockctl.host.recording.errors import RecordingError
-from dockctl.host.recording.metadata import RecordingMetadata
+from dockctl.host.recording.metadata import RecordingMetadata, configs_record
 from dockctl.host.recording.scene import scene_update
 from mcap.writer import CompressionType, Writer
 
@@ -163,6 +163,7 @@ class Recorder:
         self._writer.start(profile=PROFILE, library=f"dockctl {metadata.version}")
         for name, record in records.items():
             self._writer.add_metadata(name, record)
+        self._configs_written = records["configs"]
         self._ids: dict[str, int] = {}
         for topic, (schema_name, schema) in ch.channel_schemas().items():
             schema_id = self._writer.register_schema(schema_name, "jsonschema", schema)
@@ -412,6 +413,13 @@ class Recorder:
             except OSError as err:
                 self._fail_locked(err)
 
+    def _note_late_configs(self) -> None:
+        """Write ``configs`` again if files were read after opening (the reader keeps the last)."""
+        configs = configs_record()
+        if configs != self._configs_written:
+            self._writer.add_metadata("configs", configs)
+            self._configs_written = configs
+
     def _flush_locked(self, mono: float) -> None:
         self._writer.flush()  # closes the open chunk and flushes the file
         self._next_flush_s = mono + self._flush_interval_s
@@ -462,6 +470,7 @@ class Recorder:
             self._stop.set()
             try:
                 if self._error is None:
+                    self._note_late_configs()
                     self._writer.finish()
             except OSError as err:
                 self._fail_locked(err)
