@@ -5,6 +5,10 @@
   the recorded tx frames onto a bus with their original timing scaled by R, like ``can.player``.
 - ``dockctl replay FILE.mcap --execute [--rate R ≤ 1]``: stream the recorded setpoints to the
   drives again (needs the streaming executor; refused until it exists).
+- ``dockctl replay FILE.mcap --live [HOST:PORT] [--rate R]``: serve the recording to Foxglove
+  over WebSocket at its recorded pace (after the first viewer subscribes).
+- ``dockctl replay FILE.mcap --export OUT.blf|.asc|.trc|.csv|.log``: the CAN frames as a log
+  file of any format python-can writes.
 - ``dockctl compare A.mcap B.mcap [--json]``: how two runs differ.
 """
 
@@ -14,6 +18,7 @@ import argparse
 import json
 import logging
 import math
+import sys
 import time
 from typing import Any
 
@@ -22,6 +27,7 @@ from dockctl.host.errors import BusError, InputError
 from dockctl.host.recording import Direction, Recording, read_recording
 from dockctl.host.recording.analysis import check_window, compare, summary, window_mask
 from dockctl.host.recording.channels import TOPIC_CAN, TOPIC_SCENE
+from dockctl.host.recording.live import add_live_argument, play, start_live
 from dockctl.host.recording.reader import ALL_TOPICS
 
 logger = logging.getLogger(__name__)
@@ -59,6 +65,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--end-s", type=_seconds, help="window end, s since the first message")
     p.add_argument("--plot", metavar="OUT.png", help="write setpoint/feedback/error per joint")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_live_argument(p)
+    p.add_argument("--live-wait-s", type=_seconds, default=60.0,
+                   help="with --live: how long to wait for a viewer to subscribe (default 60)")
+    p.add_argument("--export", metavar="OUT.blf", help="write the CAN frames as a CAN log "
+                   "(.blf, .asc, .trc, .csv, .log: the format by suffix)")
     p.add_argument(
         "--rate",
         type=_rate,
@@ -95,8 +106,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 # -- replay -----------------------------------------------------------------------------------
 def _check_mode_options(args: argparse.Namespace) -> None:
     """Refuse options that would be silently ignored; fill in the default rate."""
-    if args.rate is not None and not (args.can or args.execute):
-        raise InputError("--rate applies only to --can or --execute")
+    if args.rate is not None and not (args.can or args.execute or args.live):
+        raise InputError("--rate applies only to --can, --execute or --live")
     bus_options = [f"--{n}" for n in ("interface", "channel", "bitrate", "port")
                    if getattr(args, n)]
     if bus_options and not (args.can or args.execute):
@@ -123,7 +134,15 @@ def run_replay(args: argparse.Namespace) -> int:
               f"replayed {result['segments']} segment(s), {result['duration_s']:.2f} s at rate "
               f"{args.rate:g}; recording {result['recording']}")
         return 0
-    topics = None if args.can else _SUMMARY_TOPICS
+    if args.export:
+        from dockctl.host.recording.canlog import check_export_path
+
+        check_export_path(args.export)  # before anything is read or written
+    if args.plot:
+        from dockctl.host.recording.plot import check_plot_path
+
+        args.plot = check_plot_path(args.plot)
+    topics = None if (args.can or args.export) else _SUMMARY_TOPICS
     rec = read_recording(args.file, topics=topics)
     check_window(rec, args.start_s, args.end_s)
     result = summary(rec, args.start_s, args.end_s)
@@ -131,6 +150,12 @@ def run_replay(args: argparse.Namespace) -> int:
         from dockctl.host.recording.plot import plot_tracking
 
         result["plot"] = str(plot_tracking(rec, args.plot, args.start_s, args.end_s))
+    if args.export:
+        from dockctl.host.recording.canlog import export_frames
+
+        result["export"] = export_frames(rec, args.export, args.start_s, args.end_s)
+    if args.live:
+        result["live"] = _serve_live(args)
     if args.can:
         result["can_replay"] = replay_can(rec, args)
     if args.json:
@@ -141,6 +166,20 @@ def run_replay(args: argparse.Namespace) -> int:
 
 
 _SUMMARY_TOPICS = tuple(t for t in ALL_TOPICS if t not in (TOPIC_CAN, TOPIC_SCENE))
+
+
+def _serve_live(args: argparse.Namespace) -> dict[str, Any]:
+    """``--live``: serve the file to Foxglove at its recorded pace once a viewer subscribes."""
+    server = start_live(args.live)
+    try:
+        print(f"live: {server.url} (Foxglove: Open connection); waiting up to "
+              f"{args.live_wait_s:g} s for a viewer", file=sys.stderr, flush=True)
+        if not server.wait_for_viewer(args.live_wait_s):
+            return {"url": server.url, "messages_sent": 0, "viewer": False}
+        sent = play(args.file, server, args.rate)
+        return {"url": server.url, "messages_sent": sent, "viewer": True}
+    finally:
+        server.close()
 
 
 def _clean(obj: Any) -> Any:
@@ -250,6 +289,13 @@ def _format_summary(r: dict[str, Any]) -> str:
         lines.append(f"  {e['t_s']:9.3f} s  {e['kind']:<8} {e['reason']}{tail}")
     if "plot" in r:
         lines.append(f"plot: {r['plot']}")
+    if "export" in r:
+        e = r["export"]
+        lines.append(f"exported {e['frames']} frames to {e['path']}")
+    if "live" in r:
+        lv = r["live"]
+        lines.append(f"live: {lv['messages_sent']} messages served on {lv['url']}"
+                     + ("" if lv["viewer"] else " (no viewer subscribed)"))
     if "can_replay" in r:
         c = r["can_replay"]
         lines.append(

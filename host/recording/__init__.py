@@ -16,7 +16,8 @@ Writing (the executor's side)::
         # or can.Notifier(bus, [RecordingListener(rec), ...])      # (the same, as a Listener)
         rec.feedback(drive_time_s, host_time_s, positions8, statuswords8)
         rec.pose(host_time_s, pose6, residual_mm)
-        rec.scene(pose6, (support1_mm, support2_mm), goal_pose6)   # ~10 Hz
+        rec.scene(pose6, (support1_mm, support2_mm), goal_pose6)   # ~10 Hz, any time
+        rec.stream_health(host_s, motion_s, backlog_s, margin_s, sent_slot, drive_slot)
         rec.event(EventKind.ESTOP, "setpoint underrun", joint=None)
     finally:
         rec.close()                     # always finalises; raises RecordingError if incomplete

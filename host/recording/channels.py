@@ -1,17 +1,20 @@
 """Topics, field names and JSON schemas of a dockctl MCAP recording.
 
 One place names every channel and every field, so the writer, the reader, the CLI and the docs
-(`docs/recording.md`) cannot drift apart. Units are in every field name (mm, deg, s); Foxglove's
-``foxglove.SceneUpdate`` on ``/scene`` is the one exception, it is in metres by its own convention.
+(`docs/recording.md`) cannot drift apart. Units are in every field name (mm, deg, s) of the flat
+``dockctl.*`` JSON channels. The ``foxglove.*`` channels are protobuf messages built with
+foxglove-sdk's official classes, their schemas taken from foxglove-sdk (never copied by hand),
+and they follow Foxglove's conventions: metres and radians.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import json
-from functools import cache
-from importlib import resources
 from typing import Any
+
+from foxglove.messages import FrameTransforms, JointStates, Log, SceneUpdate
 
 JOINT_FIELDS: tuple[str, ...] = (
     "J1_mm",
@@ -37,9 +40,43 @@ TOPIC_POSE = "/pose/feedback"
 TOPIC_EVENTS = "/events"
 TOPIC_CAN = "/can/frames"
 TOPIC_SCENE = "/scene"
+TOPIC_LOG = "/log"
+TOPIC_TF = "/tf"
+TOPIC_SETPOINT_STATES = "/joints/setpoint/states"
+TOPIC_FEEDBACK_STATES = "/joints/feedback/states"
 TOPIC_HEALTH = "/stream/health"
 
 SCENE_SCHEMA_NAME = "foxglove.SceneUpdate"
+
+
+@dataclasses.dataclass(frozen=True)
+class ChannelSpec:
+    """One channel as the MCAP file and the live server declare it.
+
+    Attributes:
+        topic: the topic.
+        schema_name: ``dockctl.*`` or the Foxglove schema name (``foxglove.Log``).
+        schema_encoding: ``jsonschema`` or ``protobuf``.
+        schema_data: the schema (JSON-schema text, or a protobuf ``FileDescriptorSet``).
+        message_encoding: ``json`` or ``protobuf``.
+    """
+
+    topic: str
+    schema_name: str
+    schema_encoding: str
+    schema_data: bytes
+    message_encoding: str
+
+
+def json_channel(topic: str, schema: dict[str, Any]) -> ChannelSpec:
+    """A ``json`` channel with its JSON schema (its ``title`` is the schema name)."""
+    return ChannelSpec(topic, schema["title"], "jsonschema", json.dumps(schema).encode(), "json")
+
+
+def foxglove_channel(topic: str, message_class: Any) -> ChannelSpec:
+    """A ``protobuf`` channel of a foxglove-sdk message class, with the SDK's own schema."""
+    schema = message_class.get_schema()
+    return ChannelSpec(topic, schema.name, schema.encoding, bytes(schema.data), "protobuf")
 
 
 class EventKind(enum.Enum):
@@ -104,7 +141,7 @@ SETPOINT_SCHEMA = _object(
         "sent_host_time_s": _number("Host monotonic clock (s) when the setpoint was recorded/sent"),
         **_joint_props("setpoint"),
     },
-    ["motion_time_s", "host_time_s", *JOINT_FIELDS],
+    ["motion_time_s", "host_time_s"],
 )
 
 FEEDBACK_SCHEMA = _object(
@@ -119,7 +156,7 @@ FEEDBACK_SCHEMA = _object(
             for f in STATUSWORD_FIELDS
         },
     },
-    ["drive_time_s", "host_time_s", *JOINT_FIELDS, *STATUSWORD_FIELDS],
+    ["drive_time_s", "host_time_s", *STATUSWORD_FIELDS],
 )
 
 POSE_SCHEMA = _object(
@@ -137,7 +174,7 @@ POSE_SCHEMA = _object(
             "Consistency residual of the over-determined forward kinematics (mm)"
         ),
     },
-    ["host_time_s", *POSE_FIELDS, "residual_mm"],
+    ["host_time_s"],
 )
 
 EVENT_SCHEMA = {
@@ -179,35 +216,62 @@ CAN_SCHEMA = _object(
 
 HEALTH_SCHEMA = _object(
     "dockctl.StreamHealth",
-    "How far ahead of the drives the stream is, and how late the host handles frames",
+    "How far the stream runs ahead of the drives, once per streaming period",
     {
-        "host_time_s": _number("Host monotonic clock (s)"),
-        "motion_time_s": _number("Trajectory clock (s) since the start SYNC"),
-        "receive_backlog_s": _number("Handling time minus frame timestamp of the newest frame (s)"),
-        "stream_margin_s": _number("Due time of the last slot sent minus now, slowest drive (s)"),
-        "sent_slot": {"type": "integer", "description": "Highest slot sent"},
-        "drive_slot": _number("Slot the slowest drive applies now (estimated from its counter)"),
+        "host_time_s": _number("Host monotonic clock (s) of the check"),
+        "motion_time_s": _number("Trajectory clock (s) of the slot being sent"),
+        "receive_backlog_s": _number(
+            "How far the receive thread lags the frames' own timestamps (s)"
+        ),
+        "stream_margin_s": _number("Setpoints queued ahead of the drives' clock (s)"),
+        "sent_slot": {"type": "integer", "description": "Last slot index sent"},
+        "drive_slot": {"type": "integer", "description": "Slot index the drives report"},
     },
-    ["host_time_s", "motion_time_s", "receive_backlog_s", "stream_margin_s", "sent_slot",
-     "drive_slot"],
+    ["host_time_s"],
 )
 
 
-@cache
-def scene_update_schema_text() -> str:
-    """The shipped ``foxglove.SceneUpdate`` JSON schema, as text.
+def plan_schema(plan: Any) -> dict[str, Any]:
+    """A JSON schema with every field of this plan summary, so that Foxglove can plot them.
+
+    Args:
+        plan: the summary as decoded JSON (no None values: they are omitted when written).
 
     Returns:
-        The contents of ``host/recording/schemas/foxglove.SceneUpdate.json``.
+        ``dockctl.Plan`` with a typed ``properties`` entry for every key (objects and arrays
+        nested), ``additionalProperties`` allowed.
     """
-    path = resources.files("dockctl.host.recording") / "schemas" / f"{SCENE_SCHEMA_NAME}.json"
-    return path.read_text(encoding="utf-8")
+    schema = _infer(plan)
+    schema.update(title="dockctl.Plan", description=PLAN_SCHEMA["description"])
+    schema["additionalProperties"] = True
+    return schema
 
 
-def channel_schemas() -> dict[str, tuple[str, bytes]]:
-    """Every topic with its schema name and JSON-schema bytes, in registration order."""
+def _infer(value: Any) -> dict[str, Any]:
+    if isinstance(value, bool):
+        return {"type": "boolean"}
+    if isinstance(value, int):
+        return {"type": "integer"}
+    if isinstance(value, float):
+        return {"type": "number"}
+    if isinstance(value, str):
+        return {"type": "string"}
+    if isinstance(value, list):
+        kinds = {json.dumps(_infer(v), sort_keys=True) for v in value}
+        if len(kinds) == 1:
+            return {"type": "array", "items": _infer(value[0])}
+        if kinds <= {'{"type": "integer"}', '{"type": "number"}'}:
+            return {"type": "array", "items": {"type": "number"}}
+        return {"type": "array"}  # empty or mixed: no item type to promise
+    if isinstance(value, dict):
+        return {"type": "object", "properties": {str(k): _infer(v) for k, v in value.items()}}
+    raise TypeError(f"cannot describe a {type(value).__name__} in a JSON schema")
+
+
+def channel_schemas() -> dict[str, ChannelSpec]:
+    """Every channel opened with the file, in registration order (``/plan`` comes with the
+    plan, its schema made from the summary's fields)."""
     own = {
-        TOPIC_PLAN: PLAN_SCHEMA,
         TOPIC_SETPOINT: SETPOINT_SCHEMA,
         TOPIC_FEEDBACK: FEEDBACK_SCHEMA,
         TOPIC_POSE: POSE_SCHEMA,
@@ -215,6 +279,13 @@ def channel_schemas() -> dict[str, tuple[str, bytes]]:
         TOPIC_CAN: CAN_SCHEMA,
         TOPIC_HEALTH: HEALTH_SCHEMA,
     }
-    out = {t: (s["title"], json.dumps(s).encode()) for t, s in own.items()}
-    out[TOPIC_SCENE] = (SCENE_SCHEMA_NAME, scene_update_schema_text().encode())
+    out = {topic: json_channel(topic, schema) for topic, schema in own.items()}
+    for topic, cls in (
+        (TOPIC_SCENE, SceneUpdate),
+        (TOPIC_TF, FrameTransforms),
+        (TOPIC_LOG, Log),
+        (TOPIC_SETPOINT_STATES, JointStates),
+        (TOPIC_FEEDBACK_STATES, JointStates),
+    ):
+        out[topic] = foxglove_channel(topic, cls)
     return out

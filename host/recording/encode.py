@@ -2,7 +2,8 @@
 
 A ``%`` template is about 2× cheaper than ``json.dumps`` of a dict (measured in
 ``benchmarks/bench_recording.py``). JSON has no NaN or infinity (Foxglove would reject the
-message), so a non-finite value falls back to ``dumps`` with the value as null.
+message), so a message with a non-finite value falls back to ``dumps``, which leaves that field
+out (the schemas require only the time fields).
 """
 
 from __future__ import annotations
@@ -41,19 +42,34 @@ def _finite_or_none(value: Any) -> Any:
     return value
 
 
-def dumps(obj: Any) -> bytes:
+def _missing(value: Any) -> bool:
+    return value is None or (isinstance(value, float) and not math.isfinite(value))
+
+
+def dumps(obj: Any, *, omit_missing: bool = False) -> bytes:
+    """Compact JSON; NaN and ±inf become null (JSON has none; Foxglove would reject them).
+
+    Args:
+        obj: the value.
+        omit_missing: drop object keys whose value is None or non-finite instead of writing
+            null: a message then never has a null where its schema promises a number (Foxglove
+            knows no null type); an absent field is a gap in a plot.
+    """
     text = json.dumps(obj, separators=(",", ":"), default=json_default, allow_nan=True)
-    if "NaN" in text or "Infinity" in text:  # JSON has no NaN; Foxglove would reject the message
+    if omit_missing and "null" in text:
         obj = json.loads(text)
-        text = json.dumps(_scrub(obj), separators=(",", ":"))
+        text = json.dumps(_scrub(obj, True), separators=(",", ":"), allow_nan=True)
+    if "NaN" in text or "Infinity" in text:
+        obj = json.loads(text)
+        text = json.dumps(_scrub(obj, omit_missing), separators=(",", ":"))
     return text.encode()
 
 
-def _scrub(obj: Any) -> Any:
+def _scrub(obj: Any, omit: bool) -> Any:
     if isinstance(obj, dict):
-        return {k: _scrub(v) for k, v in obj.items()}
+        return {k: _scrub(v, omit) for k, v in obj.items() if not (omit and _missing(v))}
     if isinstance(obj, list):
-        return [_scrub(v) for v in obj]
+        return [_scrub(v, omit) for v in obj]
     return _finite_or_none(obj)
 
 

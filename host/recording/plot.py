@@ -7,8 +7,42 @@ from pathlib import Path
 import numpy as np
 from dockctl.host.recording.analysis import motion_start_host_s, tracking, window_mask
 from dockctl.host.recording.channels import JOINT_FIELDS
+from dockctl.host.errors import InputError
 from dockctl.host.recording.errors import RecordingError
 from dockctl.host.recording.reader import Recording
+
+
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".eps")
+GAP_FACTOR = 10.0
+"""A jump in time of more than this many typical sample periods (or 0.1 s) breaks a curve."""
+
+
+def check_plot_path(text: str) -> Path:
+    """The ``--plot`` file: ``.png`` appended when there is no suffix.
+
+    Raises:
+        InputError: a suffix that is no image format matplotlib writes (exit 2).
+    """
+    path = Path(text)
+    if not path.suffix:
+        return path.with_name(path.name + ".png")
+    if path.suffix.lower() not in IMAGE_SUFFIXES:
+        raise InputError(f"--plot {text}: unknown image format {path.suffix!r}; use one of "
+                         f"{', '.join(IMAGE_SUFFIXES)}")
+    return path
+
+
+def gapped(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` with a NaN inserted wherever no samples were taken, so a plotted line breaks
+    there (between two streams) instead of joining the two sides with a straight line."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if len(t) < 3:
+        return t, y
+    dt = np.diff(t)
+    limit = max(GAP_FACTOR * float(np.median(dt)), 0.1)
+    cuts = np.flatnonzero(dt > limit) + 1
+    return np.insert(t, cuts, np.nan), np.insert(y, cuts, np.nan, axis=0)
 
 
 def _widen_flat(ax, values: np.ndarray) -> None:
@@ -58,19 +92,13 @@ def plot_tracking(
         left, right = axes[j]
         unit = field.split("_")[1]
         if len(sp):
-            left.plot(
-                sp.host_time_s[sp_mask] - t0, sp.positions[sp_mask, j], label="setpoint", lw=1.2
-            )
+            left.plot(*gapped(sp.host_time_s[sp_mask] - t0, sp.positions[sp_mask, j]),
+                      label="setpoint", lw=1.2)
         if len(fb):
-            left.plot(
-                fb.host_time_s[fb_mask] - t0,
-                fb.positions[fb_mask, j],
-                "--",
-                label="feedback",
-                lw=1.0,
-            )
+            left.plot(*gapped(fb.host_time_s[fb_mask] - t0, fb.positions[fb_mask, j]), "--",
+                      label="feedback", lw=1.0)
         left.set_ylabel(f"{field.split('_')[0]} ({unit})")
-        right.plot(track.time_s, track.error[:, j], color="tab:red", lw=1.0)
+        right.plot(*gapped(track.time_s, track.error[:, j]), color="tab:red", lw=1.0)
         _widen_flat(right, track.error[:, j])
         right.set_ylabel(f"error ({unit})")
         stats = track.stats[j]

@@ -155,7 +155,9 @@ class Recording:
         setpoints, feedback, poses: the joint and pose series.
         events: ``/events`` in log order.
         can_frames: ``/can/frames`` in log order (empty if not requested).
-        scenes: ``/scene`` messages (dicts) in log order (empty if not requested).
+        scenes: ``/scene`` messages in log order (empty if not requested): the encoded
+            ``foxglove.SceneUpdate`` protobuf bytes (JSON dicts in recordings made before
+            the scene was protobuf).
         channel_counts: messages read per topic (all topics, requested or not).
         start_time_ns, end_time_ns: first and last log time (ns; 0 if no messages).
         salvaged: True if the file did not end cleanly (no footer): only what was read is kept.
@@ -232,6 +234,7 @@ def read_recording(path: str | Path, topics: Collection[str] | None = None) -> R
         counts: dict[str, int] = {}
         metadata: dict[str, dict[str, str]] = {}
         channels: dict[int, str] = {}
+        encodings: dict[str, str] = {}
         header_seen = footer_seen = False
         reason: str | None = None
         good_offset = 0
@@ -257,11 +260,13 @@ def read_recording(path: str | Path, topics: Collection[str] | None = None) -> R
                 if isinstance(record, Chunk):
                     chunk_channels, messages = chunk_records(record)
                     channels.update((c.id, c.topic) for c in chunk_channels)
+                    encodings.update((c.topic, c.message_encoding) for c in chunk_channels)
                     take(messages)
                 elif isinstance(record, Message):
                     take([(record.channel_id, record.log_time, record.data)])
                 elif isinstance(record, Channel):
                     channels[record.id] = record.topic
+                    encodings[record.topic] = record.message_encoding
                 elif isinstance(record, Header):
                     header_seen = True
                 elif isinstance(record, Metadata):
@@ -287,6 +292,8 @@ def read_recording(path: str | Path, topics: Collection[str] | None = None) -> R
         if not footer_seen and reason is None:
             reason = f"no footer after byte {good_offset} of {size}"
     try:
+        if encodings.get(ch.TOPIC_SCENE, "json") != "json":  # foxglove-sdk protobuf: kept raw
+            rows[ch.TOPIC_SCENE] = [(t, _Raw(d)) for t, d in rows[ch.TOPIC_SCENE]]
         return _build(path, rows, counts, metadata, first_ns, last_ns, reason, good_offset, size)
     except (ValueError, KeyError, TypeError) as err:
         raise RecordingError(f"{path}: a message does not match its schema ({err})") from err
@@ -372,7 +379,10 @@ def _build(
     )
     plan_rows = rows[ch.TOPIC_PLAN]
     plan = json.loads(plan_rows[0][1]) if plan_rows else None
-    scenes = tuple(json.loads(data) for _, data in rows[ch.TOPIC_SCENE])
+    scenes = tuple(
+        bytes(data) if isinstance(data, _Raw) else json.loads(data)
+        for _, data in rows[ch.TOPIC_SCENE]
+    )
     return Recording(
         path=path,
         metadata=metadata,
@@ -395,3 +405,7 @@ def _build(
 
 
 _EVENT_KEYS = frozenset({"host_time_s", "kind", "reason", "state", "joint"})
+
+
+class _Raw(bytes):
+    """A message kept as its encoded bytes (a protobuf channel)."""

@@ -21,6 +21,7 @@ import contextlib
 import dataclasses
 import datetime as dt
 import enum
+import json
 import logging
 import threading
 import time
@@ -29,14 +30,18 @@ from pathlib import Path
 from typing import Any
 
 import can
+from mcap.writer import CompressionType, Writer
+
 from dockctl.host.recording import channels as ch
 from dockctl.host.recording import encode as enc
 from dockctl.host.recording.errors import RecordingError
 from dockctl.host.recording.metadata import RecordingMetadata, configs_record
-from dockctl.host.recording.scene import scene_update
-from mcap.writer import CompressionType, Writer
+from dockctl.host.recording import native
+from dockctl.host.recording.scene import frame_transforms, scene_update
 
 logger = logging.getLogger(__name__)
+
+_EVENT_KEYS = frozenset({"host_time_s", "kind", "reason", "state", "joint"})
 
 PROFILE = "dockctl"
 DEFAULT_CHUNK_SIZE_BYTES = 64 * 1024
@@ -165,16 +170,19 @@ class Recorder:
             self._writer.add_metadata(name, record)
         self._configs_written = records["configs"]
         self._ids: dict[str, int] = {}
-        for topic, (schema_name, schema) in ch.channel_schemas().items():
-            schema_id = self._writer.register_schema(schema_name, "jsonschema", schema)
-            self._ids[topic] = self._writer.register_channel(topic, "json", schema_id)
-        self._topic_of = {cid: topic for topic, cid in self._ids.items()}
+        self._specs: dict[str, ch.ChannelSpec] = {}
+        self._topic_of: dict[int, str] = {}
+        self._sinks: tuple[Any, ...] = ()
+        for spec in ch.channel_schemas().values():
+            self._register_locked(spec)
         stream.flush()  # a full disk or a bad device shows here, before any motion
         self._next_flush_s = time.monotonic() + flush_interval_s
         self._setpoint_id = self._ids[ch.TOPIC_SETPOINT]
         self._feedback_id = self._ids[ch.TOPIC_FEEDBACK]
         self._pose_id = self._ids[ch.TOPIC_POSE]
         self._can_id = self._ids[ch.TOPIC_CAN]
+        self._setpoint_states_id = self._ids[ch.TOPIC_SETPOINT_STATES]
+        self._feedback_states_id = self._ids[ch.TOPIC_FEEDBACK_STATES]
         self._stop = threading.Event()
         self._flusher = threading.Thread(
             target=self._flush_loop, name=f"recorder-flush-{path.name}", daemon=True
@@ -219,7 +227,20 @@ class Recorder:
                 duration_s, objectives, etc. Enums, paths, numpy values and dataclasses are
                 converted; NaN/inf become null.
         """
-        self._write(self._ids[ch.TOPIC_PLAN], enc.dumps(dict(plan)), flush=True)
+        data = enc.dumps(dict(plan), omit_missing=True)
+        spec = ch.json_channel(ch.TOPIC_PLAN, ch.plan_schema(json.loads(data)))
+        with self._lock:
+            if self._closed or self._error is not None or ch.TOPIC_PLAN in self._ids:
+                channel_id = self._ids.get(ch.TOPIC_PLAN)
+            else:
+                try:
+                    channel_id = self._register_locked(spec)
+                except OSError as err:
+                    self._fail_locked(err)
+                    return
+        if channel_id is None:
+            return
+        self._write(channel_id, data, flush=True)
 
     def setpoint(
         self, motion_time_s: float, host_time_s: float, positions: Sequence[float]
@@ -251,9 +272,13 @@ class Recorder:
                 *map(float, positions),
             ]
             names = ["motion_time_s", "host_time_s", "sent_host_time_s", *ch.JOINT_FIELDS]
-            self._write(self._setpoint_id, enc.dumps(dict(zip(names, values, strict=True))))
-            return
-        self._write(self._setpoint_id, text.encode())
+            data = enc.dumps(dict(zip(names, values, strict=True)), omit_missing=True)
+        else:
+            data = text.encode()
+        now_ns = self._clock_ns()
+        self._write(self._setpoint_id, data, log_time_ns=now_ns)
+        self._write(self._setpoint_states_id, native.joint_states(now_ns, positions),
+                    log_time_ns=now_ns)
 
     def feedback(
         self,
@@ -280,9 +305,13 @@ class Recorder:
         if enc.nonfinite(text):
             names = ["drive_time_s", "host_time_s", *ch.JOINT_FIELDS, *ch.STATUSWORD_FIELDS]
             both = (*values, *map(int, statuswords))
-            self._write(self._feedback_id, enc.dumps(dict(zip(names, both, strict=True))))
-            return
-        self._write(self._feedback_id, text.encode())
+            data = enc.dumps(dict(zip(names, both, strict=True)), omit_missing=True)
+        else:
+            data = text.encode()
+        now_ns = self._clock_ns()
+        self._write(self._feedback_id, data, log_time_ns=now_ns)
+        self._write(self._feedback_states_id, native.joint_states(now_ns, positions),
+                    log_time_ns=now_ns)
 
     def pose(self, host_time_s: float, pose: Sequence[float], residual_mm: float) -> None:
         """Record the forward-kinematics pose on ``/pose/feedback``.
@@ -301,18 +330,10 @@ class Recorder:
         text = enc.POSE_FMT % values
         if enc.nonfinite(text):
             names = ["host_time_s", *ch.POSE_FIELDS, "residual_mm"]
-            self._write(self._pose_id, enc.dumps(dict(zip(names, values, strict=True))))
+            data = enc.dumps(dict(zip(names, values, strict=True)), omit_missing=True)
+            self._write(self._pose_id, data)
             return
         self._write(self._pose_id, text.encode())
-
-    def stream_health(self, host_time_s: float, motion_time_s: float, receive_backlog_s: float,
-                      stream_margin_s: float, sent_slot: int, drive_slot: float) -> None:
-        """Record one ``/stream/health`` sample (margin inf = the last slot is sent: null)."""
-        body = {"host_time_s": float(host_time_s), "motion_time_s": float(motion_time_s),
-                "receive_backlog_s": float(receive_backlog_s),
-                "stream_margin_s": float(stream_margin_s), "sent_slot": int(sent_slot),
-                "drive_slot": float(drive_slot)}
-        self._write(self._ids[ch.TOPIC_HEALTH], enc.dumps(body))
 
     def event(
         self,
@@ -350,7 +371,12 @@ class Recorder:
             "joint": joint or "",
             **fields,
         }
-        self._write(self._ids[ch.TOPIC_EVENTS], enc.dumps(body), flush=True)
+        data = enc.dumps(body, omit_missing=True)  # latency_ms=None: left out, never null
+        extra = {k: v for k, v in json.loads(data).items() if k not in _EVENT_KEYS}
+        now_ns = self._clock_ns()
+        log = native.log_message(now_ns, kind, body["reason"], body["state"], body["joint"], extra)
+        self._write(self._ids[ch.TOPIC_EVENTS], data, log_time_ns=now_ns)
+        self._write(self._ids[ch.TOPIC_LOG], log, flush=True, log_time_ns=now_ns)
 
     def can_frame(
         self, msg: can.Message, direction: ch.Direction, host_time_s: float | None = None
@@ -383,7 +409,8 @@ class Recorder:
         support_points_mm: Sequence[Sequence[float]],
         goal_pose: Sequence[float] | None = None,
     ) -> None:
-        """Record a ``foxglove.SceneUpdate`` on ``/scene`` (call it at about 10 Hz).
+        """Record ``foxglove.SceneUpdate`` on ``/scene`` and ``foxglove.FrameTransforms`` on
+        ``/tf`` (call it at about 10 Hz, any time: homing, jogs and docks alike).
 
         Args:
             pose: measured pose ``[x_mm, y_mm, z_mm, yaw_deg, pitch_deg, roll_deg]``.
@@ -391,8 +418,65 @@ class Recorder:
             goal_pose: the goal pose (same layout), drawn translucent; None to omit.
         """
         log_time_ns = self._clock_ns()
-        body = scene_update(log_time_ns, pose, support_points_mm, goal_pose)
-        self._write(self._ids[ch.TOPIC_SCENE], enc.dumps(body), log_time_ns=log_time_ns)
+        scene = scene_update(log_time_ns, pose, support_points_mm, goal_pose).encode()
+        frames = frame_transforms(log_time_ns, pose, support_points_mm, goal_pose).encode()
+        self._write(self._ids[ch.TOPIC_SCENE], scene, log_time_ns=log_time_ns)
+        self._write(self._ids[ch.TOPIC_TF], frames, log_time_ns=log_time_ns)
+
+    def stream_health(
+        self,
+        host_time_s: float,
+        motion_time_s: float,
+        receive_backlog_s: float,
+        stream_margin_s: float,
+        sent_slot: int,
+        drive_slot: int,
+    ) -> None:
+        """Record how the stream keeps ahead of the drives on ``/stream/health``.
+
+        Args:
+            host_time_s: host monotonic time (s) of the check.
+            motion_time_s: trajectory clock (s) of the slot being sent.
+            receive_backlog_s: how far the receive thread lags the frames' timestamps (s).
+            stream_margin_s: setpoints queued ahead of the drives' clock (s).
+            sent_slot: the last slot index sent.
+            drive_slot: the slot index the drives report.
+        """
+        body = {
+            "host_time_s": float(host_time_s),
+            "motion_time_s": float(motion_time_s),
+            "receive_backlog_s": float(receive_backlog_s),
+            "stream_margin_s": float(stream_margin_s),
+            "sent_slot": int(sent_slot),
+            "drive_slot": int(drive_slot),
+        }
+        self._write(self._ids[ch.TOPIC_HEALTH], enc.dumps(body, omit_missing=True))
+
+    # -- live sinks --------------------------------------------------------------------------
+    def attach(self, sink: Any) -> None:
+        """Mirror every channel and message to ``sink`` from now on (the live server).
+
+        ``sink.add_channel(spec)`` is called for every channel (now, and for channels opened
+        later), ``sink.log(topic, data, log_time_ns)`` for every message, outside the lock.
+        A sink must never block: it is called on the caller's thread. ``sink.close()`` is
+        called by ``close()``.
+        """
+        with self._lock:
+            for spec in self._specs.values():
+                sink.add_channel(spec)
+            self._sinks = (*self._sinks, sink)
+
+    def _register_locked(self, spec: ch.ChannelSpec) -> int:
+        schema_id = self._writer.register_schema(
+            spec.schema_name, spec.schema_encoding, spec.schema_data
+        )
+        channel_id = self._writer.register_channel(spec.topic, spec.message_encoding, schema_id)
+        self._ids[spec.topic] = channel_id
+        self._specs[spec.topic] = spec
+        self._topic_of[channel_id] = spec.topic
+        for sink in self._sinks:
+            sink.add_channel(spec)
+        return channel_id
 
     # -- writing -----------------------------------------------------------------------------
     def _write(
@@ -412,6 +496,11 @@ class Recorder:
                     self._flush_locked(mono)
             except OSError as err:
                 self._fail_locked(err)
+            sinks = self._sinks
+        if sinks:
+            topic = self._topic_of[channel_id]
+            for sink in sinks:
+                sink.log(topic, data, now_ns)
 
     def _note_late_configs(self) -> None:
         """Write ``configs`` again if files were read after opening (the reader keeps the last)."""
@@ -485,6 +574,8 @@ class Recorder:
             except OSError:
                 size = 0
             self._summary = RecordingSummary(self.path, counts, size, self._error)
+        for sink in self._sinks:  # the live server lives as long as its recording
+            sink.close()
         if self._flusher is not threading.current_thread():
             self._flusher.join(timeout=2.0)
         if self._error is not None:

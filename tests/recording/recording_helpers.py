@@ -87,6 +87,7 @@ def write_synthetic(
             fb = [(s - e) * speed for s, e in zip(sp, err, strict=True)]
             rec.feedback(m, T0_HOST_S + m, fb, [0x1237] * 8)
             rec.pose(T0_HOST_S + m, [478.0 + m, 143.0, 1215.0, 0.0, 0.0, 0.0], 0.01)
+            rec.stream_health(T0_HOST_S + m, m, 0.001, 0.3, k + 75, k)
             if k % 25 == 0:
                 rec.scene(
                     [478.0 + m, 143.0, 1215.0, 0.0, 0.0, 0.0],
@@ -94,7 +95,7 @@ def write_synthetic(
                     [500.0, 143.0, 1215.0, 0.0, 0.0, 0.0],
                 )
         if extra_event:
-            rec.event(EventKind.ESTOP, extra_event, joint="J3")
+            rec.event(EventKind.ESTOP, extra_event, joint="J3", latency_ms=12.5)
         rec.event(EventKind.MOTION, "motion finished")
 
 

@@ -13,6 +13,8 @@ import can
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from fox_decode import decode, read_all
+from foxglove.messages import SceneUpdate
 from recording_helpers import (
     OFFSET,
     RATE_HZ,
@@ -35,7 +37,7 @@ from dockctl.host.recording import (
     open_recording,
     read_recording,
 )
-from dockctl.host.recording.channels import channel_schemas
+from dockctl.host.recording.channels import SCENE_SCHEMA_NAME, channel_schemas
 
 
 def test_every_channel_round_trips(synthetic) -> None:
@@ -51,6 +53,11 @@ def test_every_channel_round_trips(synthetic) -> None:
         "/pose/feedback": n,
         "/can/frames": 2 * n,
         "/scene": 11,
+        "/tf": 11,
+        "/log": 3,
+        "/joints/setpoint/states": n,
+        "/joints/feedback/states": n,
+        "/stream/health": n,
     }
     assert rec.messages_read == sum(rec.channel_counts.values())
     assert rec.plan == {"duration_s": 1.0, "start_pose": [478.0, 143.0, 1215.0, 0.0, 0.0, 0.0]}
@@ -89,7 +96,8 @@ def test_every_channel_round_trips(synthetic) -> None:
         can.Message(arbitration_id=0x201, data=(7).to_bytes(4, "little"), is_extended_id=False),
         timestamp_delta=None,
     )
-    assert len(rec.scenes) == 11 and rec.scenes[0]["entities"][0]["id"] == "segment"
+    scene = decode(SCENE_SCHEMA_NAME, SceneUpdate.get_schema().data, rec.scenes[0])
+    assert len(rec.scenes) == 11 and scene["entities"][0]["id"] == "segment"
     assert rec.duration_s == pytest.approx(1.0, abs=1e-9)
 
 
@@ -104,20 +112,54 @@ def test_metadata_has_config_version_and_command_line(synthetic) -> None:
 
 
 def test_every_message_validates_against_its_own_schema(synthetic) -> None:
+    """JSON channels with jsonschema against their schema record; protobuf channels decoded
+    with the FileDescriptorSet foxglove-sdk registered (fox_decode.read_all)."""
     path = synthetic(duration_s=0.5)
-    counts: dict[str, int] = {}
     with open(path, "rb") as f:
         reader = make_reader(f)
-        header = reader.get_header()
-        assert header.profile == "dockctl"
-        for schema, channel, message in reader.iter_messages():
-            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
-            body = json.loads(message.data)
-            errors = check_schema(body, json.loads(schema.data))
-            assert not errors, f"{channel.topic}: {errors[:5]}"
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            assert message.log_time >= START_NS  # UTC wall-clock ns
-    assert set(counts) == set(channel_schemas())
+        assert reader.get_header().profile == "dockctl"
+        assert all(m.log_time >= START_NS for _, _, m in reader.iter_messages())
+    messages = read_all(path)
+    topics = {topic for topic, _, _ in messages}
+    assert topics == set(channel_schemas()) | {"/plan"}
+    names = {topic: name for topic, name, _ in messages}
+    assert names["/log"] == "foxglove.Log" and names["/tf"] == "foxglove.FrameTransforms"
+    assert names["/joints/feedback/states"] == "foxglove.JointStates"
+
+
+def test_joint_states_and_log_carry_the_same_numbers(synthetic) -> None:
+    path = synthetic(duration_s=0.2, extra_event="setpoint underrun")
+    messages = read_all(path)
+    rec = read_recording(path)
+    states = [b for topic, _, b in messages if topic == "/joints/setpoint/states"]
+    assert len(states) == len(rec.setpoints)
+    joints = states[10]["joints"]
+    assert [j["name"] for j in joints] == [f"J{i}" for i in range(1, 9)]
+    want = setpoint_at(10 / RATE_HZ)
+    got = [j["position"] * (1000 if i not in (3, 7) else 180 / np.pi)
+           for i, j in enumerate(joints)]
+    assert got == pytest.approx(want)  # m and rad in foxglove.JointStates
+    logs = [b for topic, _, b in messages if topic == "/log"]
+    assert [(x["level"], x["name"], x["message"]) for x in logs] == [
+        ("INFO", "dockctl.state", "enabled (state=enabled)"),
+        ("INFO", "dockctl.motion", "motion started"),
+        ("ERROR", "dockctl.estop", "setpoint underrun (joint=J3, latency_ms=12.5)"),
+        ("INFO", "dockctl.motion", "motion finished"),
+    ]
+
+
+def test_plan_fields_are_typed_for_plotting(tmp_path: Path) -> None:
+    with open_recording(tmp_path / "p.mcap", RecordingMetadata(verb="dock")) as rec:
+        rec.plan({"duration_s": 22.5, "n_act": 3, "objectives": {"T_total_s": 22.5},
+                  "start_pose": [1.0, 2], "selected": "fastest", "skip": None})
+    with open(tmp_path / "p.mcap", "rb") as f:
+        ((schema, channel, message),) = list(make_reader(f).iter_messages())
+    props = json.loads(schema.data)["properties"]
+    assert props["duration_s"] == {"type": "number"} and props["n_act"] == {"type": "integer"}
+    assert props["objectives"]["properties"]["T_total_s"] == {"type": "number"}
+    assert props["start_pose"] == {"type": "array", "items": {"type": "number"}}
+    assert "skip" not in props and "skip" not in json.loads(message.data)
+    assert foxglove_schema_problems(json.loads(schema.data)) == []
 
 
 def test_field_names_carry_units() -> None:
@@ -135,30 +177,35 @@ def test_field_names_carry_units() -> None:
         "is_error_frame",
         "is_fd",
         "bitrate_switch",
+        "sent_slot",
+        "drive_slot",
     }
-    for topic, (name, data) in channel_schemas().items():
-        if name.startswith("foxglove.") or topic == "/plan":
+    for topic, spec in channel_schemas().items():
+        if spec.schema_encoding != "jsonschema":
             continue
-        for field in json.loads(data)["properties"]:
+        for field in json.loads(spec.schema_data)["properties"]:
             ok = field.endswith(("_mm", "_deg", "_s")) or field.endswith("_statusword")
             assert ok or field in allowed_unitless, f"{topic}.{field} has no unit"
 
 
-def test_nan_positions_become_null_not_invalid_json(tmp_path: Path) -> None:
+def test_nonfinite_values_are_left_out_never_invalid(tmp_path: Path) -> None:
+    """JSON has no NaN and Foxglove no null type: a non-finite value (or a None extra such as
+    ``latency_ms=None``) is left out, so every message still matches its schema's types."""
     with open_recording(tmp_path / "nan.mcap", RecordingMetadata(verb="jog")) as rec:
         rec.setpoint(0.0, 1.0, [float("nan")] + [0.0] * 7)
         rec.feedback(0.0, 1.0, [float("inf")] + [0.0] * 7, [0] * 8)
+        rec.pose(1.0, [float("nan")] + [0.0] * 5, float("nan"))
+        rec.event(EventKind.ESTOP, "lost", latency_ms=None, age_s=float("nan"), n=1)
         rec.plan({"x": float("nan"), "arr": np.array([1.0, 2.0])})
-    with open(tmp_path / "nan.mcap", "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages():
-
-            def refuse(constant: str, topic: str = channel.topic) -> None:
-                pytest.fail(f"{topic}: {constant} is not JSON")
-
-            json.loads(message.data, parse_constant=refuse)
+    bodies = {topic: body for topic, _, body in read_all(tmp_path / "nan.mcap")}  # jsonschema
+    assert "J1_mm" not in bodies["/joints/setpoint"] and bodies["/joints/setpoint"]["J2_mm"] == 0
+    assert "J1_mm" not in bodies["/joints/feedback"]
+    assert "x_mm" not in bodies["/pose/feedback"] and "residual_mm" not in bodies["/pose/feedback"]
+    assert bodies["/events"]["n"] == 1 and "latency_ms" not in bodies["/events"]
+    assert "age_s" not in bodies["/events"]
+    assert bodies["/plan"] == {"arr": [1.0, 2.0]}
     rec = read_recording(tmp_path / "nan.mcap")
     assert np.isnan(rec.setpoints.positions[0, 0]) and np.isnan(rec.feedback.positions[0, 0])
-    assert rec.plan == {"x": None, "arr": [1.0, 2.0]}
 
 
 def test_wrong_lengths_and_kinds_are_bugs(tmp_path: Path) -> None:
@@ -250,8 +297,9 @@ def test_close_is_idempotent_and_late_messages_are_dropped(tmp_path: Path) -> No
     rec.setpoint(0.0, 0.0, [0.0] * 8)
     first = rec.close()
     rec.can_frame(can.Message(arbitration_id=1), Direction.RX)  # bus thread, after close
-    assert rec.close() is first and first.message_counts == {"/joints/setpoint": 1}
-    assert read_recording(tmp_path / "c.mcap").channel_counts == {"/joints/setpoint": 1}
+    both = {"/joints/setpoint": 1, "/joints/setpoint/states": 1}  # flat dockctl + foxglove
+    assert rec.close() is first and first.message_counts == both
+    assert read_recording(tmp_path / "c.mcap").channel_counts == both
 
 
 def test_context_manager_does_not_mask_the_original_exception(tmp_path: Path) -> None:
@@ -282,7 +330,7 @@ def test_two_threads_write_at_once(tmp_path: Path) -> None:
     th.join()
     summary = rec.close()
     back = read_recording(tmp_path / "t.mcap")
-    assert summary.messages == back.messages_read == 4 * n
+    assert summary.messages == back.messages_read == 6 * n  # + the two JointStates channels
     assert np.array_equal(back.setpoints.positions[:, 0], np.arange(n))
     assert np.array_equal(back.feedback.positions[:, 7], np.arange(n))
     rx = [int.from_bytes(f.data, "little") for f in back.can_frames if f.direction is Direction.RX]
@@ -303,8 +351,9 @@ def test_joint_fields_order() -> None:
 
 
 def test_every_schema_is_readable_by_foxglove() -> None:
-    for topic, (_, data) in channel_schemas().items():
-        assert foxglove_schema_problems(json.loads(data)) == [], topic
+    for topic, spec in channel_schemas().items():
+        if spec.schema_encoding == "jsonschema":
+            assert foxglove_schema_problems(json.loads(spec.schema_data)) == [], topic
 
 
 def test_foxglove_check_sees_what_foxglove_refuses() -> None:
