@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -115,6 +116,13 @@ def export_frames(rec: Recording, out: str | Path, start_s: float | None = None,
     return {"path": str(out), "frames": len(frames), "format": out.suffix.lower()}
 
 
+def _path(file: Any) -> Path:
+    """A path given as str / PathLike, or the name of an open file object."""
+    if isinstance(file, (str, os.PathLike)):
+        return Path(file)
+    return Path(file.name)
+
+
 class McapReader(MessageReader):
     """python-can reader of a dockctl recording's ``/can/frames`` (``can.io.message_reader``).
 
@@ -123,8 +131,7 @@ class McapReader(MessageReader):
     """
 
     def __init__(self, file: Any, **kwargs: Any) -> None:
-        path = Path(getattr(file, "name", file))
-        self._recording = read_recording(path, topics=(TOPIC_CAN,))
+        self._recording = read_recording(_path(file), topics=(TOPIC_CAN,))
 
     def __iter__(self) -> Iterator[can.Message]:
         return frame_messages(self._recording.can_frames)
@@ -146,8 +153,7 @@ class McapWriter(MessageWriter):
     def __init__(self, file: Any, **kwargs: Any) -> None:
         from dockctl.host.recording.writer import open_recording
 
-        path = Path(getattr(file, "name", file))
-        self._recorder = open_recording(path, RecordingMetadata(verb="can-logger"))
+        self._recorder = open_recording(_path(file), RecordingMetadata(verb="can-logger"))
 
     def on_message_received(self, msg: can.Message) -> None:
         """Record one frame."""
