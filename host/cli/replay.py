@@ -27,7 +27,7 @@ from dockctl.host.errors import BusError, InputError
 from dockctl.host.recording import Direction, Recording, read_recording
 from dockctl.host.recording.analysis import check_window, compare, summary, window_mask
 from dockctl.host.recording.channels import TOPIC_CAN, TOPIC_SCENE
-from dockctl.host.recording.live import add_live_argument, play, start_live
+from dockctl.host.recording.live import add_live_argument, advertise_file, play, start_live
 from dockctl.host.recording.reader import ALL_TOPICS
 
 logger = logging.getLogger(__name__)
@@ -172,6 +172,7 @@ def _serve_live(args: argparse.Namespace) -> dict[str, Any]:
     """``--live``: serve the file to Foxglove at its recorded pace once a viewer subscribes."""
     server = start_live(args.live)
     try:
+        advertise_file(args.file, server)
         print(f"live: {server.url} (Foxglove: Open connection); waiting up to "
               f"{args.live_wait_s:g} s for a viewer", file=sys.stderr, flush=True)
         if not server.wait_for_viewer(args.live_wait_s):

@@ -167,6 +167,21 @@ def open_live_recording(path: str | Path, metadata: RecordingMetadata, live: str
     return recorder
 
 
+def advertise_file(path: str | Path, server: LiveServer) -> int:
+    """Advertise every channel a finalised file lists in its summary (before ``play``, so a
+    viewer can subscribe before the first message). Returns the number of channels."""
+    with open(path, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    if summary is None:  # a salvaged file: channels are advertised as ``play`` meets them
+        return 0
+    for channel in summary.channels.values():
+        schema = summary.schemas.get(channel.schema_id)
+        if schema is not None:
+            server.add_channel(ChannelSpec(channel.topic, schema.name, schema.encoding,
+                                           schema.data, channel.message_encoding))
+    return len(summary.channels)
+
+
 def play(path: str | Path, server: LiveServer, rate: float = 1.0) -> int:
     """Serve a recorded file's channels and messages at their recorded pace (÷ ``rate``).
 
