@@ -6,7 +6,7 @@ received minus the e-stop frame's send time), resets, re-enables and repeats.
 
     .venv/bin/python benchmarks/bench_estop.py [--rounds 20]
 
-Target (issue 4): <= 20 ms on the virtual bus.
+Target: <= 20 ms on the virtual bus.
 """
 
 from __future__ import annotations

@@ -51,7 +51,7 @@ class EmbeddedBackend:
         """
         if self.drive_set is None:
             # the drive thread shares the GIL with the host: 5 ms switches would make its
-            # wake-ups late (NOTES.md); 0.5 ms is what the standalone process uses too
+            # wake-ups late (docs/testing.md); 0.5 ms is what the standalone process uses too
             if sys.getswitchinterval() > SWITCH_INTERVAL_S:
                 sys.setswitchinterval(SWITCH_INTERVAL_S)
             self.drive_set = DriveSet(

@@ -1,8 +1,8 @@
 """The drive's object dictionary values and its PDOs compiled from the mapping objects.
 
 python-canopen's ``LocalNode`` serves SDO from its object dictionary but neither copies RPDO
-data into it nor builds TPDOs from it (upstream issues #145, #558). Here every object value
-lives in one dict, ``ObjectStore.values[(index, subindex)]``; the SDO server reads and writes it
+data into it nor builds TPDOs from it (docs/testing.md). Here every object value lives in one
+dict, ``ObjectStore.values[(index, subindex)]``; the SDO server reads and writes it
 through callbacks, and each PDO is compiled from its communication and mapping parameters
 (0x1400/0x1600, 0x1800/0x1A00) into a precompiled ``struct.Struct`` and the tuple of keys it
 carries, so a PDO costs one ``pack``/``unpack`` per frame.

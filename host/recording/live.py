@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
+from foxglove.websocket import ServerListener
 from mcap.reader import make_reader
 
 from dockctl.host.errors import BusError, InputError
@@ -37,8 +38,8 @@ DEFAULT_PORT = 8765
 DEFAULT_BACKLOG = 1024
 
 
-class _Subscriptions:
-    """foxglove-sdk server listener: counts subscriptions so a replay can wait for a viewer."""
+class _Subscriptions(ServerListener):
+    """foxglove-sdk server listener: notes a subscription so a replay can wait for a viewer."""
 
     def __init__(self) -> None:
         self.subscribed = threading.Event()
@@ -74,6 +75,7 @@ class LiveServer:
             raise BusError(f"--live {host}:{port}: cannot listen ({err})") from err
         self.host = host
         self.port = int(self._server.port)
+        self._stopping: threading.Thread | None = None
         logger.info("live view on ws://%s:%s", host, self.port)
 
     @property
@@ -103,8 +105,21 @@ class LiveServer:
         return self._listener.subscribed.wait(timeout_s)
 
     def close(self) -> None:
-        """Stop the server (idempotent)."""
-        self._server.stop()
+        """Stop the server without waiting for it (idempotent).
+
+        foxglove-sdk's ``stop()`` waits for every client to close gracefully: with a stalled
+        viewer that took 37 s (``tests/live``), so it runs in a daemon thread and the caller
+        (a dock's ``finally``) goes on at once.
+        """
+        if self._stopping is None:
+            self._stopping = threading.Thread(target=self._server.stop, name="live-stop",
+                                              daemon=True)
+            self._stopping.start()
+
+    def join(self, timeout_s: float | None = None) -> None:
+        """Wait until the server has stopped (tests, or a process about to exit cleanly)."""
+        if self._stopping is not None:
+            self._stopping.join(timeout_s)
 
 
 def parse_live(text: str) -> tuple[str, int]:

@@ -22,10 +22,10 @@ from dockctl.protocol import objects as od
 
 pytestmark = pytest.mark.multiprocess
 
-GROUP = "ff11:7079:7468:6f6e:6465:6d6f:6d63:6173"  # NOTES.md: interface-local, never leaves
+GROUP = "ff11:7079:7468:6f6e:6465:6d6f:6d63:6173"  # docs/testing.md: interface-local, never leaves
 ROOT = Path(__file__).resolve().parents[2]
 
-#: udp_multicast hands a bus its own frames back (NOTES.md). python-canopen's PdoMap takes an
+#: udp_multicast hands a bus its own frames back (docs/testing.md). python-canopen's PdoMap takes an
 #: echoed RPDO for a received one, measures a "period" from two echoes, and from then on its
 #: controlword setter no longer transmits (it believes a periodic task does). So the master
 #: accepts only what drives produce: EMCY, TPDO1-4, SDO responses, heartbeats.

@@ -95,7 +95,7 @@ def test_state_machine_to_operation_enabled_and_back(node: BaseNode402) -> None:
 def test_homing_on_the_home_switch(node: BaseNode402, drives) -> None:
     start_and_enable(node)
     assert not node.sdo[od.STATUSWORD].raw & cia402.SW_HOMED  # a fresh drive is un-homed
-    # BaseNode402 never writes 0x6098/0x6099 (NOTES.md): by SDO
+    # BaseNode402 never writes 0x6098/0x6099 (docs/testing.md): by SDO
     node.sdo[od.HOMING_METHOD].raw = p.HomingMethod.POSITIVE_HOME_SWITCH_NEGATIVE_EDGE.value
     node.sdo[od.HOMING_SPEEDS][od.HOMING_SPEED_SEARCH_SWITCH].raw = 20000  # 20 mm/s
     node.sdo[od.HOMING_SPEEDS][od.HOMING_SPEED_SEARCH_ZERO].raw = 2000  # 2 mm/s

@@ -33,7 +33,8 @@ class Viewer:
     """A minimal Foxglove WebSocket client: serverInfo, advertise, subscribe, messageData."""
 
     def __init__(self, port: int) -> None:
-        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=10)
+        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=10,
+                          close_timeout=1)
         self.server_info: dict | None = None
         self.channels: dict[str, dict] = {}
         self.received: dict[int, list[bytes]] = {}
@@ -121,7 +122,7 @@ def test_a_stalled_viewer_never_delays_the_caller(tmp_path: Path) -> None:
 
     alone = open_live_recording(tmp_path / "a.mcap", RecordingMetadata(verb="dock"), None)
     t0 = time.perf_counter()
-    write(alone)
+    base_worst_s = write(alone)
     base_s = time.perf_counter() - t0
     alone.close()
     rec = open_live_recording(tmp_path / "b.mcap", RecordingMetadata(verb="dock"),
@@ -134,10 +135,15 @@ def test_a_stalled_viewer_never_delays_the_caller(tmp_path: Path) -> None:
         t0 = time.perf_counter()
         worst_s = write(rec)  # the viewer never reads again
         stalled_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        rec.close()
+        close_s = time.perf_counter() - t0
     finally:
         rec.close()
         viewer.close()
-    assert worst_s < 0.1, f"one call blocked {worst_s * 1e3:.1f} ms"
+    assert close_s < 5.0, f"closing with a stalled viewer took {close_s:.1f} s"
+    # the worst single call: no worse than a chunk flush under this machine's load without one
+    assert worst_s < 3.0 * base_worst_s + 0.1, (worst_s, base_worst_s)
     assert stalled_s < 3.0 * base_s + 0.5, (stalled_s, base_s)
 
 

@@ -1,6 +1,6 @@
 """Rig for the hardware-in-loop tests across processes: the virtual axes in one process,
 ``dockctl`` in others, talking over python-can ``udp_multicast`` on the interface-local group
-only (docs/TEAM.md, /work/shared/NOTES.md), each module on a port of its own.
+only (docs/testing.md), each module on a port of its own.
 
 Helpers here start and always clean up the subprocesses (output goes to files, never to pipes
 that could fill up), wait with timeouts only, and listen on the bus from the test process to
@@ -39,7 +39,7 @@ AT_HOME = HERE / "drives-at-home.yaml"
 PORT_LO, PORT_HI = 43200, 60000
 SCALINGS = [KYCT140_SCALING if j in (3, 7) else KYCT125_SCALING for j in range(8)]
 DOCKCTL = [sys.executable, "-m", "dockctl.host"]
-#: a small, quick planner run (the brief's figures)
+#: a small, quick planner run
 PLAN_FAST = ["--select", "fastest", "--population", "30", "--iterations", "20"]
 
 _ports = itertools.count()
@@ -418,7 +418,7 @@ PERIOD_S = 0.004  # configs/machine.yaml stream.period_s
 #: (docs/protocol.md §4); plus one grating line
 STOP_DISTANCE_MM = 4.0 + 0.02
 STILL_MM = 0.011  # one 10 µm grating line (rotary: 0.0004°)
-FINAL_MM, FINAL_DEG = 0.05, 0.01  # the brief's final-pose tolerance, per joint
+FINAL_MM, FINAL_DEG = 0.05, 0.01  # the required final-pose tolerance, per joint
 LINEAR = np.array([j not in (3, 7) for j in range(8)])
 #: seconds after "docking:" before the e-stop / signal / kill: mid-move (moves are ~5 s)
 MID_MOVE_S = 1.5

@@ -40,7 +40,7 @@ def test_selection_rejects_bad_input() -> None:
 
 @pytest.mark.parametrize("distance_mm", [61.0, 80.0, 100.0, 200.0])
 def test_bound_matches_closed_form(distance_mm: float) -> None:
-    # NOTES.md: with 20 mm/s, 11 mm/s², 9 mm/s³ a rest-to-rest move of d >= 61 mm takes
+    # docs/testing.md: with 20 mm/s, 11 mm/s², 9 mm/s³ a rest-to-rest move of d >= 61 mm takes
     # d/20 + 3.04 s
     duration, lo, hi = joint_time_optimal_s(distance_mm, 20.0, 11.0, 9.0)
     t_acc = 2 * 11.0 / 9.0 + (20.0 - 11.0**2 / 9.0) / 11.0  # 3.0404...

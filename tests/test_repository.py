@@ -1,0 +1,74 @@
+"""The repository speaks of the product alone: no reference to a file outside it (a notes file
+of the machine it was written on, an absolute path into someone's home or work folder) and no
+issue-tracker numbers in prose; every doc a text cites exists in the repository."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCANNED = ("host", "protocol", "virtual_axes", "tests", "docs", "benchmarks", "configs", ".ci")
+TOP_FILES = ("README.md", "CONTRIBUTING.md", "pyproject.toml")
+SUFFIXES = {".py", ".md", ".yaml", ".yml", ".toml", ".txt", ".cfg", ".json", ""}
+
+OUTSIDE = [
+    (re.compile(r"\bNOTES\.md\b"), "a notes file that is not in the repository"),
+    (re.compile(r"\bTEAM\.md\b"), "a team file that is not in the repository"),
+    (re.compile(r"(?<![\w.])/(?:work|home|root|Users)/[\w.-]+"), "an absolute path outside"),
+    (re.compile(r"\.\./+shared\b|\bshared/(?:NOTES|STYLE|seed)\b"), "a folder beside the checkout"),
+]
+ISSUE = re.compile(r"(?i)\bissues?\s*(?:#\s*)?\d+\b|(?<![\w/&#.-])#\d{1,5}\b(?![\w-])")
+DOC_LINK = re.compile(r"\b(docs/[a-z0-9_/-]+\.md)\b")  # ours; Klipper's docs/Code_Overview.md is not
+
+
+def _files() -> list[Path]:
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", *SCANNED,
+                             *TOP_FILES], cwd=ROOT, capture_output=True, text=True, check=True)
+    paths = [ROOT / line for line in listed.stdout.splitlines()]
+    return [p for p in paths if p.is_file() and p.suffix in SUFFIXES and p.name != ".gitignore"]
+
+
+def _problems(text: str) -> list[str]:
+    found = [f"{why}: {m.group(0)!r}" for pattern, why in OUTSIDE for m in pattern.finditer(text)]
+    for line in text.splitlines():
+        if "://" in line:  # a URL may carry a tracker number: it cites, it does not narrate
+            line = re.sub(r"\S+://\S+", "", line)
+        found += [f"an issue number: {m.group(0)!r}" for m in ISSUE.finditer(line)]
+    return found
+
+
+@pytest.mark.parametrize("path", _files(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_reference_outside_the_repository(path: Path) -> None:
+    if path == Path(__file__):
+        pytest.skip("this file spells the patterns")
+    text = path.read_text(encoding="utf-8", errors="replace")
+    assert _problems(text) == []
+    missing = sorted({d for d in DOC_LINK.findall(text) if not (ROOT / d).is_file()})
+    assert missing == [], f"cites docs that do not exist: {missing}"
+
+
+@pytest.mark.parametrize("text", [
+    "see NOTES.md for the timings",
+    "as measured in /work/shared/NOTES.md",
+    "(docs/TEAM.md)",
+    "Target (issue 4): <= 20 ms",
+    "fixed in #145",
+    "read ../shared/STYLE.md",
+])
+def test_the_check_sees_each_kind(text: str) -> None:
+    assert _problems(text)
+
+
+@pytest.mark.parametrize("text", [
+    "[5 PDOs](#5-pdo-mappings-and-byte-layouts)",
+    "CiA 402 transition 11",
+    "see https://github.com/canopen-python/canopen/issues/145",
+    "docs/testing.md: own-frame echo",
+    "color #ff8800",
+])
+def test_the_check_lets_product_text_pass(text: str) -> None:
+    assert _problems(text) == []
