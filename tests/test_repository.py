@@ -22,7 +22,8 @@ OUTSIDE = [
     (re.compile(r"\.\./+shared\b|\bshared/(?:NOTES|STYLE|seed)\b"), "a folder beside the checkout"),
 ]
 ISSUE = re.compile(r"(?i)\bissues?\s*(?:#\s*)?\d+\b|(?<![\w/&#.-])#\d{1,5}\b(?![\w-])")
-DOC_LINK = re.compile(r"\b(docs/[a-z0-9_/-]+\.md)\b")  # ours; Klipper's docs/Code_Overview.md is not
+# our docs are lower case; Klipper's docs/Code_Overview.md is another project's
+DOC_LINK = re.compile(r"\b(docs/[a-z0-9_/-]+\.md)\b")
 
 
 def _files() -> list[Path]:

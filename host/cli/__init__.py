@@ -55,7 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="dockctl", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--version", action="version", version=f"dockctl {_version()}")
-    parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv: DEBUG)")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="more logging (-vv: DEBUG)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:

@@ -50,7 +50,8 @@ def check_export_path(text: str) -> Path:
     return path
 
 
-def frame_messages(frames: tuple[RecordedFrame, ...] | list[RecordedFrame]) -> Iterator[can.Message]:
+def frame_messages(frames: tuple[RecordedFrame, ...] | list[RecordedFrame],
+                   ) -> Iterator[can.Message]:
     """python-can messages of recorded frames, timed from the recording (see module doc)."""
     if not frames:
         return

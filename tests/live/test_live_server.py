@@ -18,7 +18,7 @@ import dockctl.host.cli
 from dockctl.host.cli import main
 from dockctl.host.errors import BusError
 from dockctl.host.recording import EventKind, RecordingMetadata, read_recording
-from dockctl.host.recording.live import LiveServer, open_live_recording, parse_live
+from dockctl.host.recording.live import open_live_recording, parse_live
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 

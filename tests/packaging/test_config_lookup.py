@@ -124,3 +124,14 @@ def test_version_and_help(capsys) -> None:
     assert "argparse" not in text and "sub-command" not in text
     for first in ("dockctl config init", "dockctl plan --scenario", "dockctl dock --goal"):
         assert first in text
+
+
+def test_recording_names_the_configs_used(tmp_path: Path) -> None:
+    from dockctl.host.recording import RecordingMetadata, open_recording, read_recording
+
+    find_config("machine.yaml", cwd=tmp_path)
+    with open_recording(tmp_path / "r.mcap", RecordingMetadata(verb="dock")):
+        find_config("virtual-drives.yaml", cwd=tmp_path)  # read after the file was opened
+    configs = read_recording(tmp_path / "r.mcap").metadata["configs"]
+    assert set(configs) == {"machine.yaml", "virtual-drives.yaml"}
+    assert configs["machine.yaml"].endswith("machine.yaml (packaged default)")

@@ -19,7 +19,7 @@ def decode(schema_name: str, schema_data: bytes, data: bytes) -> dict[str, Any]:
         pool.Add(proto)
     cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema_name))
     message = cls.FromString(data)
-    assert message.SerializeToString() == data or cls.FromString(message.SerializeToString()) == message
+    assert cls.FromString(message.SerializeToString()) == message
     return json_format.MessageToDict(message, preserving_proto_field_name=True,
                                      always_print_fields_with_no_presence=True)
 

@@ -210,7 +210,7 @@ def test_execute_and_can_are_exclusive(synthetic, capsys) -> None:
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--rate", "0.5"], "--rate applies only to --can or --execute"),
+        (["--rate", "0.5"], "--rate applies only to --can, --execute or --live"),
         (["--interface", "virtual"], "--interface apply only to --can or --execute"),
         (["--port", "43200"], "--port apply only to --can or --execute"),
     ],

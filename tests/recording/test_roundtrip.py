@@ -20,7 +20,6 @@ from recording_helpers import (
     RATE_HZ,
     START_NS,
     T0_HOST_S,
-    check_schema,
     foxglove_schema_problems,
     setpoint_at,
 )
