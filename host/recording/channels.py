@@ -225,7 +225,7 @@ HEALTH_SCHEMA = _object(
         ),
         "stream_margin_s": _number("Setpoints queued ahead of the drives' clock (s)"),
         "sent_slot": {"type": "integer", "description": "Last slot index sent"},
-        "drive_slot": {"type": "integer", "description": "Slot index the drives report"},
+        "drive_slot": _number("Slot the slowest drive applies now (estimated from its counter)"),
     },
     ["host_time_s"],
 )

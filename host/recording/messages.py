@@ -245,7 +245,7 @@ class ChannelMethods:
         receive_backlog_s: float,
         stream_margin_s: float,
         sent_slot: int,
-        drive_slot: int,
+        drive_slot: float,
     ) -> None:
         """Record how the stream keeps ahead of the drives on ``/stream/health``.
 
@@ -253,7 +253,8 @@ class ChannelMethods:
             host_time_s: host monotonic time (s) of the check.
             motion_time_s: trajectory clock (s) of the slot being sent.
             receive_backlog_s: how far the receive thread lags the frames' timestamps (s).
-            stream_margin_s: setpoints queued ahead of the drives' clock (s).
+            stream_margin_s: setpoints queued ahead of the drives' clock (s); inf once the
+                last slot is sent (left out of the message).
             sent_slot: the last slot index sent.
             drive_slot: the slot index the drives report.
         """
@@ -263,7 +264,7 @@ class ChannelMethods:
             "receive_backlog_s": float(receive_backlog_s),
             "stream_margin_s": float(stream_margin_s),
             "sent_slot": int(sent_slot),
-            "drive_slot": int(drive_slot),
+            "drive_slot": float(drive_slot),
         }
         self._write(self._ids[ch.TOPIC_HEALTH], enc.dumps(body, omit_missing=True))
 

@@ -57,7 +57,7 @@ class NullRecorder:
         """Nothing recorded."""
 
     def stream_health(self, host_time_s: float, motion_time_s: float, receive_backlog_s: float,
-                      stream_margin_s: float, sent_slot: int, drive_slot: int) -> None:
+                      stream_margin_s: float, sent_slot: int, drive_slot: float) -> None:
         """Nothing recorded."""
 
     def attach(self, sink: Any) -> None:

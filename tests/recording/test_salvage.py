@@ -62,10 +62,26 @@ def test_missing_only_the_summary_loses_nothing(small_chunks: Path, tmp_path: Pa
     assert rec.salvage_reason.startswith("no footer")
 
 
+def _middle_of_a_chunk(path: Path) -> int:
+    """A byte in the middle of the middle chunk (not in a message index, which has no CRC)."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    spans = []
+    with open(path, "rb") as f:
+        start = f.tell()
+        for record in StreamReader(f, emit_chunks=True).records:
+            if isinstance(record, Chunk):
+                spans.append((start, f.tell()))
+            start = f.tell()
+    a, b = spans[len(spans) // 2]
+    return (a + b) // 2
+
+
 def test_a_damaged_chunk_stops_reading_there(small_chunks: Path, tmp_path: Path) -> None:
     full = read_recording(small_chunks)
     data = bytearray(small_chunks.read_bytes())
-    data[len(data) // 2] ^= 0xFF
+    data[_middle_of_a_chunk(small_chunks)] ^= 0xFF  # inside a chunk's CRC-checked records
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(bytes(data))
     rec = read_recording(damaged)
