@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import PurePath
 
+from dockctl.host.configuration.files import find_config
 from dockctl.host.errors import InputError
 
 
@@ -52,7 +54,9 @@ def run_fit(args: argparse.Namespace) -> int:
     encoder = None if args.encoder_pose is None else parse_pose(args.encoder_pose,
                                                                 "encoder-pose")
     mechanism = load_mechanism(args.mechanism)  # None: found by find_config
-    result = fit_measurement(load_measurement(args.file), mechanism, options, encoder)
+    measurement = find_config(f"measurements/{PurePath(args.file).name}", args.file,
+                              option="measurement").path  # as given, ./configs/, packaged
+    result = fit_measurement(load_measurement(measurement), mechanism, options, encoder)
     if args.json:
         print(json.dumps(result.to_json(), indent=1))
         return 0
