@@ -21,7 +21,10 @@ OUTSIDE = [
     (re.compile(r"(?<![\w.])/(?:work|home|root|Users)/[\w.-]+"), "an absolute path outside"),
     (re.compile(r"\.\./+shared\b|\bshared/(?:NOTES|STYLE|seed)\b"), "a folder beside the checkout"),
 ]
-ISSUE = re.compile(r"(?i)\bissues?\s*(?:#\s*)?\d+\b|(?<![\w/&#.-])#\d{1,5}\b(?![\w-])")
+ISSUE = re.compile(
+    r"(?i)\b(?:issues?|bugs?|tickets?|PRs?|pull requests?)\s*(?:#\s*)?\d+\b"
+    r"|\b(?:fix(?:es|ed)?|see|closes?|in|per|from)\s+#\d+\b"
+)
 # our docs are lower case; Klipper's docs/Code_Overview.md is another project's
 DOC_LINK = re.compile(r"\b(docs/[a-z0-9_/-]+\.md)\b")
 
@@ -70,6 +73,7 @@ def test_the_check_sees_each_kind(text: str) -> None:
     "see https://github.com/canopen-python/canopen/issues/145",
     "docs/testing.md: own-frame echo",
     "color #ff8800",
+    "name: laser tracker AT960 #1234        # optional free text",
 ])
 def test_the_check_lets_product_text_pass(text: str) -> None:
     assert _problems(text) == []

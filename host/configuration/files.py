@@ -128,7 +128,7 @@ def find_config(
     if given is not None:
         path = Path(given).expanduser()
         full = path if path.is_absolute() else base / path
-        if full.is_file():
+        if full.exists():  # the loader reports a directory or a device file itself
             return _remember(ConfigFile(name, full.resolve(), ConfigSource.GIVEN))
         searched.append(str(path))
         relative = _relative_name(path)
