@@ -33,6 +33,7 @@ from dockctl.host.recording.reader import ALL_TOPICS
 logger = logging.getLogger(__name__)
 
 MAX_EXECUTE_RATE = 1.0
+LIVE_DRAIN_S = 1.0
 
 
 def _rate(text: str) -> float:
@@ -178,6 +179,7 @@ def _serve_live(args: argparse.Namespace) -> dict[str, Any]:
         if not server.wait_for_viewer(args.live_wait_s):
             return {"url": server.url, "messages_sent": 0, "viewer": False}
         sent = play(args.file, server, args.rate)
+        time.sleep(LIVE_DRAIN_S)  # the server's queues reach the viewer before it stops
         return {"url": server.url, "messages_sent": sent, "viewer": True}
     finally:
         server.close()

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 import dockctl.host.cli
@@ -47,6 +48,8 @@ class Viewer:
                 frame = self.ws.recv(timeout=0.2)
             except TimeoutError:
                 continue
+            except ConnectionClosed:  # the server is done (replay --live ends)
+                return
             if isinstance(frame, str):
                 op = json.loads(frame)
                 if op["op"] == "serverInfo":
