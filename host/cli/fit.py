@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
+from pathlib import PurePath
 
+from dockctl.host.configuration.files import find_config
 from dockctl.host.errors import InputError
-from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -53,9 +53,10 @@ def run_fit(args: argparse.Namespace) -> int:
         raise InputError(f"--trials: at most 100000, got {options.trials}")
     encoder = None if args.encoder_pose is None else parse_pose(args.encoder_pose,
                                                                 "encoder-pose")
-    mechanism = load_mechanism(Path(args.mechanism) if args.mechanism else
-                               DEFAULT_MECHANISM_PATH)
-    result = fit_measurement(load_measurement(args.file), mechanism, options, encoder)
+    mechanism = load_mechanism(args.mechanism)  # None: found by find_config
+    measurement = find_config(f"measurements/{PurePath(args.file).name}", args.file,
+                              option="measurement").path  # as given, ./configs/, packaged
+    result = fit_measurement(load_measurement(measurement), mechanism, options, encoder)
     if args.json:
         print(json.dumps(result.to_json(), indent=1))
         return 0
