@@ -71,3 +71,15 @@ planning:                  # how `dockctl dock` plans (LC-SSA from the measured 
   t_max_s: 100.0
   population: 100
   iterations: 150
+
+fitting:                   # dock --goal-from FILE and align --measure CMD (docs/fitting.md)
+  insertion_speed_mm_s: 1.0      # the final straight insertion along the segment axis
+  residual_tolerance_mm: 0.2     # a target farther than this from its fit is refused
+  encoder_tolerance_mm: 0.5      # fitted current pose vs the encoders' forward kinematics
+  encoder_tolerance_deg: 0.05
+  align_tolerance_mm: 0.02       # align: done within these
+  align_tolerance_deg: 0.01
+  align_max_iterations: 3        # measurements at most
+  align_max_correction_mm: 2.0   # a larger correction is a fault (exit 3), never jogged
+  align_max_correction_deg: 0.2
+  measure_timeout_s: 120.0       # the measurement command is killed after this long

@@ -33,11 +33,12 @@ COMMAND_MODULES = (
     "dockctl.host.cli.fit",
     "dockctl.host.cli.study",
     "dockctl.host.cli.config",
+    "dockctl.host.cli.align",
 )
 
 
 #: Verbs that command the drives: they run at raised priority (host/executor/priority.py).
-MOTION_VERBS = frozenset({"home", "jog", "dock", "estop", "reset", "replay"})
+MOTION_VERBS = frozenset({"home", "jog", "dock", "estop", "reset", "replay", "align"})
 
 
 def _version() -> str:

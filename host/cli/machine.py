@@ -97,6 +97,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     src.add_argument("--scenario", metavar="FILE", help="scenario YAML: approach start_pose, "
                      "then dock to goal_pose")
     src.add_argument("--plan", metavar="DIR", help="a plan written by dockctl plan")
+    src.add_argument("--goal-from", metavar="FILE", help="measurement file (docs/fitting.md): "
+                     "dock to the fitted standoff pose, then insert slowly to contact")
     p.add_argument("--home", action="store_true", help="home first (always when embedded)")
     p.add_argument("--algorithm", default="lcssa", help="lcssa (default), ssa or nsga2")
     p.add_argument("--population", metavar="N", help="default: configs/machine.yaml planning")
@@ -302,8 +304,37 @@ def _dock_request(args, mech, cfg) -> DockRequest:
     return DockRequest(goal=goal, planner=planner, start=start, plan=loaded, home=args.home)
 
 
+def _run_dock_from_fit(args, mech, cfg) -> int:
+    """``dock --goal-from FILE``: fit first (refusals exit 2 before the bus opens)."""
+    from dockctl.host.executor.fit_dock import FitDockRequest, dock_from_fit, fit_options
+    from dockctl.host.fitting import dock_from_measurement
+
+    planner = _planner_settings(args, cfg)
+    fit, poses = dock_from_measurement(args.goal_from, mech, fit_options(cfg.fitting))
+    bus = bus_from_args(args)
+    rec = _open_recording(args, "dock", cfg, mech, {"bus": bus.describe(),
+                                                     "goal_from": str(args.goal_from)})
+    with _recording(rec) as guard:
+        with _session(args, bus, cfg, mech, rec) as s:
+            summary = dock_from_fit(s, FitDockRequest(fit, poses, planner, args.home),
+                                    say=lambda text: _say(args, text), bar=_progress_bar)
+    out = dict(summary.to_json(), recording=guard.path)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"dock done: {out['dock_time_s']:.2f} s to the standoff pose, "
+              f"{out['insertion_time_s']:.2f} s insertion")
+        print("final pose error: " + ", ".join(
+            f"{k} {v:+.4f}" for k, v in out["final_pose_error"].items()))
+        print(f"recording: {guard.path}")
+    guard.check()
+    return 0
+
+
 def run_dock(args) -> int:
     mech, cfg = _configs(args)
+    if args.goal_from:
+        return _run_dock_from_fit(args, mech, cfg)
     request = _dock_request(args, mech, cfg)
     bus = bus_from_args(args)
     rec = _open_recording(args, "dock", cfg, mech, {"bus": bus.describe(),

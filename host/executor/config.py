@@ -44,6 +44,68 @@ class HomingSpec:
 
 
 @dataclass(frozen=True)
+class FittingSettings:
+    """How ``dock --goal-from`` and ``align`` use a measurement (docs/fitting.md).
+
+    Attributes:
+        insertion_speed_mm_s: top speed of the final straight insertion along the segment
+            axis (jerk-limited by the joints' limits).
+        residual_tolerance_mm: a target farther than this from its fit is refused.
+        encoder_tolerance_mm, encoder_tolerance_deg: the fitted current pose may differ from
+            the encoders' forward kinematics by this much (|Δxyz|, max |Δangle|).
+        align_tolerance_mm, align_tolerance_deg: the alignment is done within these.
+        align_max_iterations: measurements of one alignment at most.
+        align_max_correction_mm, align_max_correction_deg: a larger correction is a fault.
+        measure_timeout_s: the measurement command is killed after this long.
+    """
+
+    insertion_speed_mm_s: float = 1.0
+    residual_tolerance_mm: float = 0.2
+    encoder_tolerance_mm: float = 0.5
+    encoder_tolerance_deg: float = 0.05
+    align_tolerance_mm: float = 0.02
+    align_tolerance_deg: float = 0.01
+    align_max_iterations: int = 3
+    align_max_correction_mm: float = 2.0
+    align_max_correction_deg: float = 0.2
+    measure_timeout_s: float = 120.0
+
+
+def _fitting(root: Section) -> FittingSettings:
+    """The optional ``fitting`` section (defaults when absent)."""
+    if not root.has("fitting"):
+        return FittingSettings()
+    f = root.section("fitting")
+    d = FittingSettings()
+    out = FittingSettings(
+        insertion_speed_mm_s=f.float("insertion_speed_mm_s", d.insertion_speed_mm_s,
+                                     above=0.0, maxval=20.0),
+        residual_tolerance_mm=f.float("residual_tolerance_mm", d.residual_tolerance_mm,
+                                      above=0.0, maxval=10.0),
+        encoder_tolerance_mm=f.float("encoder_tolerance_mm", d.encoder_tolerance_mm,
+                                     above=0.0, maxval=50.0),
+        encoder_tolerance_deg=f.float("encoder_tolerance_deg", d.encoder_tolerance_deg,
+                                      above=0.0, maxval=5.0),
+        align_tolerance_mm=f.float("align_tolerance_mm", d.align_tolerance_mm,
+                                   above=0.0, maxval=5.0),
+        align_tolerance_deg=f.float("align_tolerance_deg", d.align_tolerance_deg,
+                                    above=0.0, maxval=1.0),
+        align_max_iterations=f.int("align_max_iterations", d.align_max_iterations, minval=1),
+        align_max_correction_mm=f.float("align_max_correction_mm", d.align_max_correction_mm,
+                                        above=0.0, maxval=50.0),
+        align_max_correction_deg=f.float("align_max_correction_deg",
+                                         d.align_max_correction_deg, above=0.0, maxval=5.0),
+        measure_timeout_s=f.float("measure_timeout_s", d.measure_timeout_s,
+                                  above=0.0, maxval=3600.0),
+    )
+    if out.align_max_iterations > 100:
+        raise f.error("align_max_iterations", f"{out.align_max_iterations} is above the "
+                      "maximum 100")
+    f.finish()
+    return out
+
+
+@dataclass(frozen=True)
 class MachineConfig:
     """Everything the executor needs besides the mechanism.
 
@@ -77,6 +139,7 @@ class MachineConfig:
             lifts J3/J7: a de-energised ball screw under the segment's weight back-drives).
         plan_t_max_s, plan_population, plan_iterations: the planner settings of ``dock``
             (``dockctl plan`` keeps the paper's t_max = 450 s for comparison with the paper).
+        fitting: ``dock --goal-from`` and ``align`` (defaults when the section is absent).
     """
 
     node_ids: tuple[int, ...]
@@ -108,6 +171,7 @@ class MachineConfig:
     plan_t_max_s: float = 100.0
     plan_population: int = 100
     plan_iterations: int = 150
+    fitting: FittingSettings = FittingSettings()
 
     @property
     def stream_period_us(self) -> int:
@@ -267,5 +331,6 @@ def load_machine_config(path: str | Path | None = None) -> MachineConfig:
         plan_iterations=pl.int("iterations", minval=1),
     )
     pl.finish()
+    cfg = dataclasses.replace(cfg, fitting=_fitting(root))
     root.finish()
     return cfg

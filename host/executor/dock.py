@@ -149,8 +149,10 @@ def _small(a: Pose, b: Pose) -> bool:
 
 
 def plan_move(session: Session, start: Pose, goal: Pose, settings: PlannerSettings,
-              select: str, what: str, say: Say = print, bar: Bar = _no_bar):
-    """Plan ``start -> goal`` in the planner child process; record the plan; (trajectory, T)."""
+              select: str, what: str, say: Say = print, bar: Bar = _no_bar,
+              extra: dict | None = None):
+    """Plan ``start -> goal`` in the planner child process; record the plan (with ``extra``
+    keys added to its document); (trajectory, T)."""
     say(f"planning {what}: {start} -> {goal} (t_max {settings.t_max_s:g} s)")
     with bar(f"{settings.algorithm} {what}", settings.iterations) as tick:
         result = plan_in_subprocess(start, goal, session.mech, settings.algorithm,
@@ -160,6 +162,7 @@ def plan_move(session: Session, start: Pose, goal: Pose, settings: PlannerSettin
     doc = plan_document(result, session.cfg.stream_period_s, 0)
     doc["segment"] = what
     doc["selected_for_execution"] = select
+    doc.update(extra or {})
     session.recorder.plan(doc)
     return point.trajectory, point.T_total_s
 

@@ -154,12 +154,13 @@ def _derivative_excess(joints: np.ndarray, period_s: float, limits: np.ndarray) 
     return worst
 
 
-def pose_line_profile(session: Session, start: Pose, goal: Pose) -> np.ndarray:
+def pose_line_profile(session: Session, start: Pose, goal: Pose,
+                      max_speed_mm_s: float | None = None) -> np.ndarray:
     """A jerk-limited straight line in pose space, as joint setpoints at the stream period.
 
     The path parameter follows ruckig's time-optimal rest-to-rest profile with limits scaled
     from the joints' limits; the sampled joint profile is checked against every limit and
-    slowed until it holds.
+    slowed until it holds. ``max_speed_mm_s`` caps the segment's speed along the line.
 
     Raises:
         ReachError: a pose on the line needs a joint beyond its stroke (named).
@@ -178,6 +179,9 @@ def pose_line_profile(session: Session, start: Pose, goal: Pose) -> np.ndarray:
     scale = 0.95
     for _ in range(8):
         v = scale * float(np.min(limits[moving, 1] / dq_ds[moving]))
+        length_mm = float(np.linalg.norm(p1[:3] - p0[:3]))
+        if max_speed_mm_s is not None and length_mm > 0.0:
+            v = min(v, max_speed_mm_s / length_mm)
         a = scale * float(np.min(limits[moving, 2] / dq_ds[moving]))
         j = scale * float(np.min(limits[moving, 3] / dq_ds[moving]))
         s = _ruckig_unit_profile(v, a, j, period)

@@ -1,0 +1,71 @@
+"""``dockctl align --measure CMD``: the measured fine alignment after a dock.
+
+Runs CMD (any program that writes a measurement file to ``{out}``; ``{pose}`` is replaced by
+the segment's pose, for the virtual tracker), fits it, and jogs the segment by the remaining
+error until within ``fitting.align_tolerance_*`` or ``--max-iterations`` measurements
+(docs/fitting.md). A correction above ``fitting.align_max_correction_*`` is a fault (exit 3);
+ending outside the tolerance after the last measurement exits 3 too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from dockctl.host.cli.args import parse_choice, parse_int
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``align`` sub-command."""
+    from dockctl.host.cli.machine import _common
+
+    p = subparsers.add_parser("align", help="measure, fit and jog until within tolerance")
+    p.add_argument("--measure", required=True, metavar="CMD",
+                   help="measurement command writing to {out} ({pose}: the segment's pose)")
+    p.add_argument("--max-iterations", metavar="N",
+                   help="measurements at most (default: configs/machine.yaml fitting)")
+    p.add_argument("--target", default="contact", help="align to the fitted contact pose "
+                   "(default: after a dock) or to the standoff pose (before the insertion)")
+    p.add_argument("--home", action="store_true", help="home first (always when embedded)")
+    _common(p)
+    p.set_defaults(func=run_align)
+
+
+def run_align(args) -> int:
+    """Parse, align, print."""
+    from dockctl.host.cli.machine import _configs, _open_recording, _recording, _say, _session
+    from dockctl.host.executor.fit_dock import align_measured, align_settings
+    from dockctl.host.fitting import AlignTarget
+    from dockctl.host.transport.bus import bus_from_args
+
+    mech, cfg = _configs(args)
+    iterations = None if args.max_iterations is None else \
+        parse_int(args.max_iterations, "max-iterations", 1, 100)
+    target = AlignTarget(parse_choice(args.target, "target", ("contact", "standoff")))
+    settings = align_settings(cfg.fitting, iterations, target)
+    bus = bus_from_args(args)
+    rec = _open_recording(args, "align", cfg, mech, {"bus": bus.describe(),
+                                                      "measure": args.measure})
+    with _recording(rec) as guard:
+        with _session(args, bus, cfg, mech, rec) as s:
+            result = align_measured(s, args.measure, settings, Path(guard.path).with_suffix(""),
+                                    cfg.fitting.measure_timeout_s, args.home,
+                                    say=lambda text: _say(args, text))
+    out = dict(result.to_json(), recording=guard.path)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for it in result.iterations:
+            print(f"measurement {it.index}: error {it.error_mm:.4f} mm / {it.error_deg:.5f} deg"
+                  f"{' -> jogged' if it.jogged else ''}")
+        print(f"recording: {guard.path}")
+    guard.check()
+    if not result.converged:
+        last = result.iterations[-1]
+        print(f"dockctl align: not within {settings.tolerance_mm:g} mm / "
+              f"{settings.tolerance_deg:g} deg after {len(result.iterations)} measurements "
+              f"({last.error_mm:.4f} mm / {last.error_deg:.5f} deg)", file=sys.stderr)
+        return 3
+    return 0

@@ -1,0 +1,303 @@
+"""Docking from a measurement, and the measured fine alignment, on the machine.
+
+``dock_from_fit``: ``dockctl dock --goal-from FILE``. The fit (host/fitting) was made and
+checked by the caller before the session opened; here, after bring-up and before any motion,
+the fitted current pose is cross-checked against the encoders' forward kinematics, the plan
+goes to the standoff pose with the planner, and a slow jerk-limited straight insertion along
+the segment axis ends at the contact pose, verified.
+
+``align_measured``: ``dockctl align --measure CMD``. Runs the measurement command, fits, and
+jogs the segment by the remaining error through the executor (host.fitting's ``align``).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dockctl.host.executor.config import FittingSettings
+from dockctl.host.executor.dock import (
+    Bar,
+    PlannerSettings,
+    Say,
+    _no_bar,
+    _small,
+    bring_up,
+    plan_move,
+    require_homed,
+)
+from dockctl.host.executor.operations import (
+    check_final_pose,
+    measured_pose,
+    pose_line_profile,
+    run_stream,
+    sample_trajectory,
+)
+from dockctl.host.executor.session import Session
+from dockctl.host.fitting import (
+    AlignmentFault,
+    AlignResult,
+    AlignSettings,
+    AlignTarget,
+    DockPoses,
+    FitError,
+    FitOptions,
+    FitResult,
+    align,
+    run_measure_command,
+)
+from dockctl.host.fitting.rigid import pose_difference
+from dockctl.host.planning import Pose, forward
+from dockctl.host.planning.mechanism import JOINT_NAMES
+from dockctl.host.planning.pose import POSE_FIELDS
+from dockctl.host.recording import EventKind
+
+logger = logging.getLogger(__name__)
+
+
+def fit_options(settings: FittingSettings, trials: int = 200, seed: int = 0) -> FitOptions:
+    """The fit's tolerances from configs/machine.yaml ``fitting``."""
+    return FitOptions(residual_tolerance_mm=settings.residual_tolerance_mm,
+                      encoder_tolerance_mm=settings.encoder_tolerance_mm,
+                      encoder_tolerance_deg=settings.encoder_tolerance_deg,
+                      trials=trials, seed=seed)
+
+
+def align_settings(settings: FittingSettings, max_iterations: int | None = None,
+                   target: AlignTarget = AlignTarget.CONTACT) -> AlignSettings:
+    """The alignment's tolerances and bounds from configs/machine.yaml ``fitting``."""
+    return AlignSettings(
+        tolerance_mm=settings.align_tolerance_mm, tolerance_deg=settings.align_tolerance_deg,
+        max_iterations=max_iterations or settings.align_max_iterations,
+        max_correction_mm=settings.align_max_correction_mm,
+        max_correction_deg=settings.align_max_correction_deg, target=target,
+        fit=fit_options(settings, trials=0))
+
+
+def fit_fields(fit: FitResult) -> dict[str, float | None]:
+    """The fit's numbers as flat event fields (poses, 1 sigma, residuals; mm, deg)."""
+    out: dict[str, float | None] = {"standoff_mm": fit.standoff_mm}
+    for name, values in (("current", fit.current_pose.as_array()),
+                         ("goal", fit.goal_pose.as_array()),
+                         ("contact", fit.contact_pose.as_array()),
+                         ("goal_sigma", fit.goal_sigma), ("current_sigma", fit.current_sigma)):
+        for field, v in zip(POSE_FIELDS, values, strict=True):
+            out[f"{name}_{field}"] = None if not np.isfinite(v) else float(v)
+    for group in (fit.reference, fit.mating, fit.moving):
+        if group is not None:
+            out[f"{group.group}_residual_rms_mm"] = group.rms_mm
+            out[f"{group.group}_residual_max_mm"] = group.max_mm
+    return out
+
+
+def check_encoders(fit: FitResult, encoder: Pose, settings: FittingSettings) -> tuple[float, float]:
+    """The fitted current pose against the encoders' pose: (|Δxyz| mm, max |Δangle| deg).
+
+    Raises:
+        FitError: beyond ``encoder_tolerance_mm`` / ``_deg``, naming both poses.
+    """
+    d = pose_difference(fit.current_pose.as_array(), encoder.as_array())
+    d_mm, d_deg = float(np.linalg.norm(d[:3])), float(np.max(np.abs(d[3:])))
+    if d_mm > settings.encoder_tolerance_mm or d_deg > settings.encoder_tolerance_deg:
+        raise FitError(
+            f"the fitted current pose {fit.current_pose} disagrees with the encoder pose "
+            f"{encoder}: {d_mm:.3f} mm / {d_deg:.4f} deg apart (tolerance "
+            f"{settings.encoder_tolerance_mm:g} mm / {settings.encoder_tolerance_deg:g} deg)")
+    return d_mm, d_deg
+
+
+@dataclass(frozen=True)
+class FitDockRequest:
+    """What ``dock --goal-from`` docks to: a checked fit and its two poses."""
+
+    fit: FitResult
+    poses: DockPoses
+    planner: PlannerSettings
+    home: bool = False
+
+
+@dataclass(frozen=True)
+class FitDockSummary:
+    """What the operator is told after ``dock --goal-from``."""
+
+    planned_time_s: float
+    dock_time_s: float
+    insertion_time_s: float
+    wall_time_s: float
+    encoder_difference_mm: float
+    encoder_difference_deg: float
+    max_following: tuple[float, ...]
+    final_pose: tuple[float, ...]
+    final_pose_error: tuple[float, ...]
+    fit: dict
+
+    def to_json(self) -> dict:
+        return {"planned_time_s": self.planned_time_s, "dock_time_s": self.dock_time_s,
+                "insertion_time_s": self.insertion_time_s, "wall_time_s": self.wall_time_s,
+                "encoder_difference_mm": self.encoder_difference_mm,
+                "encoder_difference_deg": self.encoder_difference_deg,
+                "max_following_error": dict(zip(
+                    [f"{n}_{'deg' if n in ('J4', 'J8') else 'mm'}" for n in JOINT_NAMES],
+                    self.max_following, strict=True)),
+                "final_pose": dict(zip(POSE_FIELDS, self.final_pose, strict=True)),
+                "final_pose_error": dict(zip(POSE_FIELDS, self.final_pose_error, strict=True)),
+                "fit": self.fit}
+
+
+def _stand_where_measured(session: Session, current: Pose, fit: FitResult,
+                          planner: PlannerSettings, say: Say, bar: Bar) -> Pose:
+    """Embedded only: fresh virtual drives stand at the park pose after homing, not where the
+    file measured the segment; move the virtual segment there first (as ``dock --scenario``
+    approaches its start pose) when the encoder cross-check would refuse it. A file measured
+    where the virtual segment stands is cross-checked like on a real bus; on a real bus
+    nothing moves here."""
+    f = session.cfg.fitting
+    d = pose_difference(fit.current_pose.as_array(), current.as_array())
+    if not session.bus_config.embedded or (np.linalg.norm(d[:3]) <= f.encoder_tolerance_mm
+                                           and np.max(np.abs(d[3:])) <= f.encoder_tolerance_deg):
+        return current
+    say("embedded virtual axes: moving the virtual segment to the measured current pose first")
+    traj, _ = plan_move(session, current, fit.current_pose, planner, "fastest", "approach",
+                        say, bar)
+    session.recorder.event(EventKind.MOTION, "segment approach")
+    run_stream(session, sample_trajectory(traj, session.cfg.stream_period_s), fit.current_pose,
+               "approach")
+    return measured_pose(session)[0]
+
+
+def dock_from_fit(session: Session, request: FitDockRequest, say: Say = print,
+                  bar: Bar = _no_bar) -> FitDockSummary:
+    """Bring up, cross-check the fit against the encoders, dock to the standoff, insert.
+
+    Raises:
+        FitError: the fitted current pose disagrees with the encoders (nothing moved since
+            bring-up).
+        MotionAborted: not homed, E-STOP, or a final pose outside tolerance.
+    """
+    t_start = time.monotonic()
+    cfg, rec, fit, poses = session.cfg, session.recorder, request.fit, request.poses
+    bring_up(session, request.home, say)
+    require_homed(session, "dock")
+    current, _ = measured_pose(session)
+    current = _stand_where_measured(session, current, fit, request.planner, say, bar)
+    d_mm, d_deg = check_encoders(fit, current, cfg.fitting)
+    rec.event(EventKind.MOTION, "fit", encoder_difference_mm=d_mm,
+              encoder_difference_deg=d_deg, **fit_fields(fit))
+    say(f"fit agrees with the encoders: {d_mm:.4f} mm / {d_deg:.5f} deg apart")
+    speed = cfg.fitting.insertion_speed_mm_s  # timed (and reach-checked) before any motion
+    insertion = pose_line_profile(session, poses.standoff_pose, poses.insertion_pose, speed)
+    planned = dock_time = 0.0
+    following = np.zeros(8)
+    if not _small(current, poses.standoff_pose):
+        traj, planned = plan_move(session, current, poses.standoff_pose, request.planner,
+                                  request.planner.select, "dock", say, bar,
+                                  extra={"fit": fit.to_json()})
+        setpoints = sample_trajectory(traj, cfg.stream_period_s)
+        setpoints[0] = session.axes.positions()
+        rec.event(EventKind.MOTION, "segment dock")
+        say(f"docking to the standoff pose: {planned:.2f} s planned")
+        result = run_stream(session, setpoints, poses.standoff_pose, "dock")
+        dock_time, following = result.duration_s, np.asarray(result.max_following)
+        time.sleep(0.05)
+        check_final_pose(session, poses.standoff_pose)
+    else:
+        rec.plan({"segment": "insertion", "fit": fit.to_json()})
+    setpoints = insertion
+    setpoints[0] = session.axes.positions()
+    rec.event(EventKind.MOTION, "segment insertion", insertion_mm=poses.insertion_mm,
+              speed_mm_s=speed, axis=list(poses.axis))
+    say(f"inserting {poses.insertion_mm:g} mm along the segment axis at {speed:g} mm/s")
+    result = run_stream(session, setpoints, poses.insertion_pose, "insertion")
+    time.sleep(0.05)
+    pose, err = check_final_pose(session, poses.insertion_pose)
+    rec.event(EventKind.MOTION, "final pose verified", error=[float(e) for e in err])
+    return FitDockSummary(
+        planned_time_s=planned, dock_time_s=dock_time, insertion_time_s=result.duration_s,
+        wall_time_s=time.monotonic() - t_start, encoder_difference_mm=d_mm,
+        encoder_difference_deg=d_deg,
+        max_following=tuple(float(v) for v in np.maximum(following, result.max_following)),
+        final_pose=tuple(pose.as_array().tolist()), final_pose_error=tuple(err.tolist()),
+        fit=fit.to_json())
+
+
+# ---- the measured fine alignment ------------------------------------------------------------
+def tracker_pose(session: Session) -> Pose:
+    """The pose a measurement command is told (``{pose}``): the virtual segment's TRUE pose
+    (the embedded backend's ``true_positions()`` through forward kinematics), else the
+    encoders' pose."""
+    truth = getattr(session.backend, "true_positions", None)
+    if truth is None:
+        return measured_pose(session)[0]
+    positions = truth()
+    joints = np.array([positions[name] for name in JOINT_NAMES], dtype=float)
+    return Pose.from_sequence(np.asarray(forward(session.mech, joints).poses, dtype=float))
+
+
+def _jog_by(session: Session, delta: Pose) -> None:
+    """Move the segment by a pose delta (mm, deg): a jerk-limited pose line from the
+    measured pose."""
+    start, _ = measured_pose(session)
+    goal = Pose.from_sequence(start.as_array() + delta.as_array())
+    setpoints = pose_line_profile(session, start, goal)
+    setpoints[0] = session.axes.positions()
+    session.recorder.event(EventKind.MOTION, "align jog",
+                           **{f"delta_{k}": float(v) for k, v in
+                              zip(POSE_FIELDS, delta.as_array(), strict=True)})
+    run_stream(session, setpoints, goal, "align jog")
+
+
+def _record_iterations(session: Session, iterations) -> None:
+    for it in iterations:
+        fields = {f"correction_{k}": v for k, v in zip(POSE_FIELDS, it.correction, strict=True)}
+        session.recorder.event(
+            EventKind.MOTION, "align iteration", iteration=it.index, source=it.source,
+            error_mm=it.error_mm, error_deg=it.error_deg,
+            measured_error_mm=it.measured_error_mm, jogged=it.jogged,
+            max_residual_mm=it.max_residual_mm, **fields)
+
+
+def align_measured(session: Session, command: str, settings: AlignSettings, out_stem: Path,
+                   timeout_s: float, home: bool = False, say: Say = print) -> AlignResult:
+    """Bring up, then measure (``command``), fit and jog until within tolerance.
+
+    Args:
+        command: the measurement command (``{out}``, optional ``{pose}``: docs/fitting.md).
+        settings: tolerances, bounds, iterations, target.
+        out_stem: measurement n is written to ``<out_stem>-measure-<n>.yaml`` (kept).
+        timeout_s: per measurement command.
+
+    Raises:
+        AlignmentFault: a correction above the bound, or a failed measurement (exit 3).
+        FitError, ReachError, ConfigError, InputError: a measurement that cannot be used.
+        MotionAborted: not homed, or E-STOP during a jog.
+    """
+    bring_up(session, home, say)
+    require_homed(session, "align")
+    count = 0
+
+    def measure() -> Path:
+        nonlocal count
+        count += 1
+        out = out_stem.with_name(f"{out_stem.name}-measure-{count}.yaml")
+        say(f"align: measurement {count} -> {out}")
+        session.recorder.event(EventKind.MOTION, "align measure", iteration=count,
+                               file=str(out))
+        return run_measure_command(command, out, timeout_s, tracker_pose(session))
+
+    try:
+        result = align(measure, lambda delta: _jog_by(session, delta), session.mech, settings,
+                       encoder_pose=lambda: measured_pose(session)[0])
+    except AlignmentFault as fault:
+        _record_iterations(session, fault.iterations)
+        session.recorder.event(EventKind.FAULT, f"align: {fault}")
+        raise
+    _record_iterations(session, result.iterations)
+    last = result.iterations[-1]
+    session.recorder.event(EventKind.MOTION, "align done", converged=result.converged,
+                           iterations=len(result.iterations), error_mm=last.error_mm,
+                           error_deg=last.error_deg)
+    return result
