@@ -162,7 +162,7 @@ def _stand_where_measured(session: Session, current: Pose, fit: FitResult,
         return current
     say("embedded virtual axes: moving the virtual segment to the measured current pose first")
     traj, _ = plan_move(session, current, fit.current_pose, planner, "fastest", "approach",
-                        say, bar)
+                        say, bar, extra={"fit": fit.to_json()})
     session.recorder.event(EventKind.MOTION, "segment approach")
     run_stream(session, sample_trajectory(traj, session.cfg.stream_period_s), fit.current_pose,
                "approach")
