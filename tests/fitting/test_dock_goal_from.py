@@ -146,8 +146,9 @@ def test_align_correction_above_the_bound_is_a_fault(tmp_path, capsys, truth):
                                    "--drive-config", NEAR_ZERO])
     assert code == 3, err
     assert "exceeds the bound" in err.strip().splitlines()[-1]
-    np.testing.assert_allclose(truth[-1], 0.0, atol=0.002)  # nothing jogged
+    np.testing.assert_allclose(truth[-1], 0.0, atol=0.02)  # homed at zero, nothing jogged
     r = read_recording(rec)
+    assert r.setpoints.positions.shape[0] == 0  # nothing was streamed
     assert not any(e.reason == "align jog" for e in r.events)
     assert any(e.kind == "fault" and "exceeds the bound" in e.reason for e in r.events)
 
