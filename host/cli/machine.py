@@ -309,8 +309,12 @@ def _run_dock_from_fit(args, mech, cfg) -> int:
     from dockctl.host.executor.fit_dock import FitDockRequest, dock_from_fit, fit_options
     from dockctl.host.fitting import dock_from_measurement
 
+    from dockctl.host.configuration.files import find_config
+
     planner = _planner_settings(args, cfg)
-    fit, poses = dock_from_measurement(args.goal_from, mech, fit_options(cfg.fitting))
+    measurement = find_config(f"measurements/{Path(args.goal_from).name}", args.goal_from,
+                              option="goal-from").path  # as given, ./configs/, packaged
+    fit, poses = dock_from_measurement(measurement, mech, fit_options(cfg.fitting))
     bus = bus_from_args(args)
     rec = _open_recording(args, "dock", cfg, mech, {"bus": bus.describe(),
                                                      "goal_from": str(args.goal_from)})
