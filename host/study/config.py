@@ -32,7 +32,7 @@ from dockctl.host.optimise import AlgorithmName
 from dockctl.host.optimise.selection import parse_select
 from dockctl.host.planning._yaml import Section, load_yaml_mapping
 from dockctl.host.planning.kinematics import check_move_reachable
-from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH, load_mechanism
+from dockctl.host.planning.mechanism import load_mechanism
 from dockctl.host.planning.scenario import load_scenario
 from dockctl.host.study.cell import Cell
 
@@ -210,13 +210,12 @@ def _check_reachable(study: Study) -> None:
     for sc_path in study.scenarios:
         sc = load_scenario(sc_path)
         for mech_path in study.mechanisms:
-            mp = mech_path or sc.mechanism_path or DEFAULT_MECHANISM_PATH
+            mech = load_mechanism(mech_path or sc.mechanism_path)  # None: the default
             try:
-                check_move_reachable(load_mechanism(mp), sc.start_pose.as_array(),
-                                     sc.goal_pose.as_array())
+                check_move_reachable(mech, sc.start_pose.as_array(), sc.goal_pose.as_array())
             except ReachError as err:
                 raise ConfigError(f"{study.source}: scenario {sc_path.name} is unreachable on "
-                                  f"{Path(mp).name}: {err}") from err
+                                  f"{Path(mech.source).name}: {err}") from err
 
 
 def with_overrides(study: Study, seeds: tuple[int, ...] | None = None,

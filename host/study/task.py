@@ -28,13 +28,13 @@ def _point(result, index: int) -> dict:
 
 def plan_cell(cell: Cell):
     """Plan one cell (in this process); returns the ``PlanResult``."""
-    from dockctl.host.planning.mechanism import DEFAULT_MECHANISM_PATH, load_mechanism
+    from dockctl.host.planning.mechanism import load_mechanism
     from dockctl.host.planning.plan import plan
     from dockctl.host.planning.problem import PlannerOptions
     from dockctl.host.planning.scenario import load_scenario
 
     sc = load_scenario(cell.scenario)
-    mech = load_mechanism(cell.mechanism or sc.mechanism_path or DEFAULT_MECHANISM_PATH)
+    mech = load_mechanism(cell.mechanism or sc.mechanism_path)  # None: the default
     return plan(sc.start_pose, sc.goal_pose, mech, cell.algorithm, cell.population,
                 cell.iterations, cell.seed, options=PlannerOptions(t_max_s=cell.t_max_s),
                 weights=cell.weights, seeding=cell.seeding == "ruckig",
