@@ -225,8 +225,10 @@ class Axes:
                     "software position limit (min)"),
             Setting(od.SOFTWARE_POSITION_LIMIT, od.SOFTWARE_POSITION_LIMIT_MAX, stroke,
                     "software position limit (max)"),
-            Setting(od.QUICK_STOP_OPTION_CODE, 0, 6 if cfg.hold_after_stop[j] else 2,
-                    "quick stop option code"),
+            # 6: ramp, then stay in QUICK STOP ACTIVE, energised. Every drive holds after a
+            # stop; the host itself releases the joints without hold_after_stop once it has
+            # seen them stand still. A drive that lost its host keeps holding.
+            Setting(od.QUICK_STOP_OPTION_CODE, 0, 6, "quick stop option code"),
             Setting(od.PRODUCER_HEARTBEAT_TIME, 0, round(cfg.drive_heartbeat_period_s * 1000),
                     "producer heartbeat time"),
             Setting(od.CONSUMER_HEARTBEAT_TIME, 1,

@@ -139,7 +139,9 @@ class FeedbackMonitor:
         """Every EMCY is recorded with its bytes; every code but "no error" trips E-STOP."""
         code = emcy.code
         text = describe_emcy(code)
-        self.recorder.event(EventKind.FAULT, f"{drive.joint}: {text}", joint=drive.joint,
+        # the recorded name: the code's own (NETWORK_ESTOP (0x9000)), else its CiA 301 class
+        named = f"{code.name} (0x{code.value:04X})" if isinstance(code, EmcyCode) else text
+        self.recorder.event(EventKind.FAULT, f"{drive.joint}: {named}", joint=drive.joint,
                             raw=emcy.encode()[1].hex())
         if code is EmcyCode.NO_ERROR:
             return

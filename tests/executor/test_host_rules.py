@@ -103,7 +103,7 @@ def test_connect_writes_and_verifies_the_scaling_limits_and_quick_stop_option(ho
         limit = d.scaling.to_counts(session.mech.joints[j].limit(0))
         assert node.sdo[od.SOFTWARE_POSITION_LIMIT][od.SOFTWARE_POSITION_LIMIT_MAX].raw == limit
         assert node.sdo[od.SOFTWARE_POSITION_LIMIT][od.SOFTWARE_POSITION_LIMIT_MIN].raw == -limit
-        assert node.sdo[od.QUICK_STOP_OPTION_CODE].raw == (6 if joint.carries_load else 2)
+        assert node.sdo[od.QUICK_STOP_OPTION_CODE].raw == 6  # hold; the host releases
 
 
 def test_a_drive_of_the_wrong_product_is_refused_at_connect(tmp_path, mech, machine_cfg):

@@ -8,7 +8,6 @@ import pytest
 from mp_rig import PLAN_FAST, bus_args, goal_arg, pose_of, run_dockctl, unique_port
 
 from dockctl.host.planning import load_mechanism
-from dockctl.host.recording import read_recording
 
 pytestmark = pytest.mark.multiprocess
 
@@ -32,10 +31,6 @@ def test_dock_without_drives_exits_4_naming_the_missing_heartbeats(tmp_path):
     assert f"within {CONNECT_S:g} s" in line
     assert r.stdout == ""
     assert CONNECT_S - 0.1 < r.wall_s < CONNECT_S + 10.0, r.wall_s
-    rec = read_recording(rec_path)
-    assert not rec.salvaged, rec.salvage_reason
-    assert len(rec.setpoints) == 0 and len(rec.feedback) == 0
-    assert rec.plan is None
-    sent = {f.arbitration_id for f in rec.can_frames if f.direction.value == "tx"}
-    assert sent == {0x77F}, f"sent more than the host heartbeat: {sorted(map(hex, sent))}"
-    assert not [f for f in rec.can_frames if f.direction.value == "rx"]
+    # The host listens before it sends anything (one master per bus): with no drive heard it
+    # sent nothing at all, recorded nothing, and leaves no empty recording behind.
+    assert not rec_path.exists(), "an empty recording was left behind"
