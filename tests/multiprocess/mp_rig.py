@@ -413,7 +413,13 @@ def joints_now(port: int, window_s: float = 0.3) -> np.ndarray:
 
 
 # ---- the dock scenarios shared by the test modules ----------------------------------------
-PERIOD_S = 0.004  # configs/machine.yaml stream.period_s
+def _stream_period_s() -> float:
+    from dockctl.host.executor.config import load_machine_config
+
+    return load_machine_config().stream_period_s
+
+
+PERIOD_S = _stream_period_s()  # configs/machine.yaml stream.period_s
 #: quick stop at 0x6085 = 50 000 counts/s² = 50 mm/s² from at most 20 mm/s: 4 mm
 #: (docs/protocol.md §4); plus one grating line
 STOP_DISTANCE_MM = 4.0 + 0.02

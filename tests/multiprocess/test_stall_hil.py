@@ -34,7 +34,7 @@ pytestmark = pytest.mark.multiprocess
 
 #: 20 mm/s at most (configs/mechanism.yaml) for one 4 ms period, with margin: a larger step
 #: between consecutive feedback periods is a jump
-PERIOD_S = 0.004  # configs/machine.yaml stream.period_s
+from mp_rig import PERIOD_S  # noqa: E402  configs/machine.yaml stream.period_s
 MAX_STEP_MM = 20.0 * PERIOD_S * 2.5
 
 
