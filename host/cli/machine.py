@@ -46,8 +46,8 @@ from dockctl.host.recording import (
     RecordingError,
     RecordingMetadata,
     default_recording_path,
-    open_recording,
 )
+from dockctl.host.recording.live import add_live_argument, open_live_recording
 from dockctl.host.transport.bus import add_bus_arguments, bus_from_args, open_bus
 from dockctl.host.transport.link import CanLink
 from dockctl.protocol.joints import JOINT_NAMES, JOINTS
@@ -72,6 +72,7 @@ def _common(p: argparse.ArgumentParser, record: bool = True) -> None:
     if record:
         p.add_argument("--record", metavar="PATH", help="MCAP recording (default "
                        "recordings/<UTC timestamp>-<verb>.mcap)")
+        add_live_argument(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -139,7 +140,9 @@ def _open_recording(args, verb: str, cfg, mech, notes: dict):
     path = Path(args.record) if getattr(args, "record", None) else default_recording_path(verb)
     meta = RecordingMetadata(verb=verb, config={"machine": cfg, "mechanism": mech},
                              command_line=tuple(sys.argv), notes=notes)
-    return open_recording(path, meta)
+    # --live: the same channels to a Foxglove viewer (the server starts first: a busy port is
+    # exit 4 before any file or motion); a slow viewer never delays the recorder
+    return open_live_recording(path, meta, getattr(args, "live", None))
 
 
 @contextmanager
@@ -306,10 +309,9 @@ def _dock_request(args, mech, cfg) -> DockRequest:
 
 def _run_dock_from_fit(args, mech, cfg) -> int:
     """``dock --goal-from FILE``: fit first (refusals exit 2 before the bus opens)."""
+    from dockctl.host.configuration.files import find_config
     from dockctl.host.executor.fit_dock import FitDockRequest, dock_from_fit, fit_options
     from dockctl.host.fitting import dock_from_measurement
-
-    from dockctl.host.configuration.files import find_config
 
     planner = _planner_settings(args, cfg)
     measurement = find_config(f"measurements/{Path(args.goal_from).name}", args.goal_from,

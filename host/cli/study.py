@@ -93,6 +93,7 @@ def run_study_command(args: argparse.Namespace) -> int:
 
 
 def _run_with_progress(cells, out: Path, scheduler: str | None, workers: int | None):
+    from dockctl.host.study.runner import run_study
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -102,8 +103,6 @@ def _run_with_progress(cells, out: Path, scheduler: str | None, workers: int | N
         TimeElapsedColumn,
         TimeRemainingColumn,
     )
-
-    from dockctl.host.study.runner import run_study
 
     console = Console(stderr=True)
     with Progress(

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
 from dockctl.host.executor.config import FittingSettings
 from dockctl.host.executor.dock import (
     Bar,

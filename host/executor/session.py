@@ -15,10 +15,10 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 import can
+from dockctl.host.configuration.files import find_config
 from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.state import Machine, MachineState, StateChange
 from dockctl.host.errors import BusError, MotionAborted
-from dockctl.host.configuration.files import find_config
 from dockctl.host.executor.config import VIRTUAL_DRIVES_CONFIG, MachineConfig
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
 from dockctl.host.executor.safety import Safety

@@ -21,8 +21,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from pymoo.core.problem import Problem
 from dockctl.host.optimise.archive import Archive
+from pymoo.core.problem import Problem
 
 EvaluateFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 ProgressFn = Callable[[int, int, int], None]

@@ -26,7 +26,6 @@ from __future__ import annotations
 from enum import Enum
 
 import numpy as np
-
 from dockctl.host.planning.pose import Pose
 
 

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
 from dockctl.host.configuration.files import find_config
 from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.planning._yaml import Section, load_yaml_mapping

@@ -29,8 +29,8 @@ from dockctl.host.optimise import (
     run,
 )
 from dockctl.host.optimise.base import ProgressFn
-from dockctl.host.planning.bound import TimeBound, time_optimal_bound, time_optimal_profile
 from dockctl.host.optimise.selection import parse_select
+from dockctl.host.planning.bound import TimeBound, time_optimal_bound, time_optimal_profile
 from dockctl.host.planning.constraints import time_scale_factor
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.planning.pose import Pose

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
 from dockctl.host.errors import PlanningError, ReachError
 from dockctl.host.optimise.selection import DEFAULT_WEIGHTS, rule_scores
 from dockctl.host.planning.constraints import Verification, fit_to_limits

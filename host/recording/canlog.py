@@ -23,7 +23,6 @@ from typing import Any
 
 import can
 from can.io.generic import MessageReader, MessageWriter
-
 from dockctl.host.errors import InputError
 from dockctl.host.recording.channels import TOPIC_CAN, Direction
 from dockctl.host.recording.metadata import RecordingMetadata
@@ -77,8 +76,8 @@ def _window(rec: Recording, start_s: float | None, end_s: float | None) -> list[
     frames = list(rec.can_frames)
     if start_s is None and end_s is None:
         return frames
-    from dockctl.host.recording.analysis import window_mask
     import numpy as np
+    from dockctl.host.recording.analysis import window_mask
 
     times = np.array([f.log_time_ns for f in frames], dtype=np.int64)
     mask = window_mask(times, rec, start_s, end_s)

@@ -23,13 +23,12 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
-from foxglove.websocket import ServerListener
-from mcap.reader import make_reader
-
 from dockctl.host.errors import BusError, InputError
 from dockctl.host.recording.channels import ChannelSpec
 from dockctl.host.recording.metadata import RecordingMetadata
 from dockctl.host.recording.writer import Recorder, open_recording
+from foxglove.websocket import ServerListener
+from mcap.reader import make_reader
 
 logger = logging.getLogger(__name__)
 

@@ -15,7 +15,6 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import can
-
 from dockctl.host.recording import channels as ch
 from dockctl.host.recording import encode as enc
 from dockctl.host.recording import native

@@ -10,9 +10,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from foxglove.messages import JointState, JointStates, Log, LogLevel, Timestamp
-
 from dockctl.host.recording.channels import JOINT_FIELDS, JOINT_NAMES, EventKind
+from foxglove.messages import JointState, JointStates, Log, LogLevel, Timestamp
 
 LOG_LEVELS: dict[EventKind, LogLevel] = {
     EventKind.ESTOP: LogLevel.Error,

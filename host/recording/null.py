@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import can
-
 from dockctl.host.recording.channels import Direction, EventKind
 from dockctl.host.recording.writer import RecordingSummary
 

@@ -5,12 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from dockctl.host.errors import InputError
 from dockctl.host.recording.analysis import motion_start_host_s, tracking, window_mask
 from dockctl.host.recording.channels import JOINT_FIELDS
-from dockctl.host.errors import InputError
 from dockctl.host.recording.errors import RecordingError
 from dockctl.host.recording.reader import Recording
-
 
 IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".eps")
 GAP_FACTOR = 10.0

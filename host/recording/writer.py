@@ -27,12 +27,11 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from mcap.writer import CompressionType, Writer
-
 from dockctl.host.recording import channels as ch
 from dockctl.host.recording.errors import RecordingError
-from dockctl.host.recording.metadata import RecordingMetadata, configs_record
 from dockctl.host.recording.messages import ChannelMethods
+from dockctl.host.recording.metadata import RecordingMetadata, configs_record
+from mcap.writer import CompressionType, Writer
 
 logger = logging.getLogger(__name__)
 

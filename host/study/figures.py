@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from dockctl.host.study.cell import Cell
 
 COLOURS = {"lcssa": "tab:blue", "ssa": "tab:orange", "nsga2": "tab:green"}

@@ -16,7 +16,6 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-
 from dockctl.host.study import paper_numbers as paper
 from dockctl.host.study.cell import Cell
 from dockctl.host.study.config import Study

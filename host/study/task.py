@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from dockctl.host.study.cell import Cell
 
 POSE_CURVE_SAMPLES = 101
