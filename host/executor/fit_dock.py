@@ -184,6 +184,7 @@ def dock_from_fit(session: Session, request: FitDockRequest, say: Say = print,
     current, _ = measured_pose(session)
     current = _stand_where_measured(session, current, fit, request.planner, say, bar)
     d_mm, d_deg = check_encoders(fit, current, cfg.fitting)
+    rec.fit(fit.to_json())
     rec.event(EventKind.MOTION, "fit", encoder_difference_mm=d_mm,
               encoder_difference_deg=d_deg, **fit_fields(fit))
     say(f"fit agrees with the encoders: {d_mm:.4f} mm / {d_deg:.5f} deg apart")

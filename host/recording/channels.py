@@ -45,6 +45,7 @@ TOPIC_TF = "/tf"
 TOPIC_SETPOINT_STATES = "/joints/setpoint/states"
 TOPIC_FEEDBACK_STATES = "/joints/feedback/states"
 TOPIC_HEALTH = "/stream/health"
+TOPIC_FIT = "/fit"
 
 SCENE_SCHEMA_NAME = "foxglove.SceneUpdate"
 

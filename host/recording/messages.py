@@ -56,6 +56,16 @@ class ChannelMethods:
         if channel_id is not None:
             self._write(channel_id, data, flush=True)
 
+    def fit(self, fit: Mapping[str, Any]) -> None:
+        """Record a position fit on ``/fit``, flushed at once: the current and goal poses, the
+        per-point residuals and the Monte Carlo 1 sigma (``FitResult.to_json()``)."""
+        data = enc.dumps(dict(fit), omit_missing=True)
+        schema = dict(ch.plan_schema(json.loads(data)), title="dockctl.Fit",
+                      description="A position fit from measured points (docs/fitting.md)")
+        channel_id = self._open_plan_channel(ch.json_channel(ch.TOPIC_FIT, schema))
+        if channel_id is not None:
+            self._write(channel_id, data, flush=True)
+
     def setpoint(
         self, motion_time_s: float, host_time_s: float, positions: Sequence[float]
     ) -> None:

@@ -31,6 +31,9 @@ class NullRecorder:
     def plan(self, plan: Mapping[str, Any]) -> None:
         """Nothing recorded."""
 
+    def fit(self, fit: Mapping[str, Any]) -> None:
+        """Nothing recorded."""
+
     def setpoint(self, motion_time_s: float, host_time_s: float,
                  positions: Sequence[float]) -> None:
         """Nothing recorded."""

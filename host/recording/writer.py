@@ -225,10 +225,11 @@ class Recorder(ChannelMethods):
             self._sinks = (*self._sinks, sink)
 
     def _open_plan_channel(self, spec: ch.ChannelSpec) -> int | None:
-        """The ``/plan`` channel, registered with the first plan (None once closed/failed)."""
+        """A channel whose schema comes with its first message (``/plan``, ``/fit``),
+        registered then (None once closed/failed)."""
         with self._lock:
-            if self._closed or self._error is not None or ch.TOPIC_PLAN in self._ids:
-                return self._ids.get(ch.TOPIC_PLAN)
+            if self._closed or self._error is not None or spec.topic in self._ids:
+                return self._ids.get(spec.topic)
             try:
                 return self._register_locked(spec)
             except OSError as err:

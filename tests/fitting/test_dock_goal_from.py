@@ -76,6 +76,14 @@ def _pose_error(a, b) -> tuple[float, float]:
     return float(np.linalg.norm(d[:3])), float(np.max(np.abs(d[3:])))
 
 
+def _topic_messages(path, topic: str) -> list[dict]:
+    """Every message of one JSON channel of a recording (read with the mcap library)."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return [json.loads(m.data) for _, c, m in make_reader(f).iter_messages(topics=[topic])]
+
+
 def test_dock_goal_from_ends_at_contact(tmp_path, capsys, truth):
     contact = (476.0, 142.5, 1214.6, 0.05, 0.04, 0.1)
     path = measure_file(tmp_path, _cell(contact, standoff_mm=3.0), pose=HOMED, seed=3)
@@ -96,6 +104,10 @@ def test_dock_goal_from_ends_at_contact(tmp_path, capsys, truth):
     assert summary["insertion_time_s"] >= 1.5
     r = read_recording(rec)
     assert r.plan is not None and r.plan["fit"]["goal_pose"] == fit.to_json()["goal_pose"]
+    fits = _topic_messages(rec, "/fit")
+    assert len(fits) == 1 and fits[0]["goal_pose"] == fit.to_json()["goal_pose"]
+    assert set(fits[0]["goal_sigma"]) == set(fit.to_json()["goal_sigma"])
+    assert fits[0]["moving"]["rms_mm"] == pytest.approx(fit.moving.rms_mm)
     events = {e.reason: e for e in r.events if e.kind == "motion"}
     assert events["fit"].fields["goal_x_mm"] == pytest.approx(fit.goal_pose.x_mm)
     assert events["fit"].fields["moving_residual_max_mm"] == pytest.approx(fit.moving.max_mm)
