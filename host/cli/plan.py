@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from dockctl.host.cli.args import parse_pose
 from dockctl.host.errors import InputError
 from dockctl.host.optimise import (
     DEFAULT_ARCHIVE_SIZE,
@@ -26,7 +27,6 @@ from dockctl.host.optimise import (
 from dockctl.host.optimise.selection import parse_select
 from dockctl.host.planning.mechanism import load_mechanism
 from dockctl.host.planning.output import DEFAULT_PERIOD_S, check_output_dir, write_plan
-from dockctl.host.planning.pose import Pose
 from dockctl.host.planning.scenario import load_scenario
 
 if TYPE_CHECKING:
@@ -83,24 +83,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "31), fastest, smoothest, easiest or index:K (row K of pareto.csv)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     p.set_defaults(func=run_plan)
-
-
-def parse_pose(text: str, what: str) -> Pose:
-    """``X,Y,Z,A,B,G`` (mm, deg) -> Pose; InputError naming ``what`` on bad input."""
-    parts = [s.strip() for s in text.split(",")]
-    if len(parts) != 6:
-        raise InputError(f"--{what}: expected 6 comma-separated numbers X,Y,Z,A,B,G, "
-                         f"got {len(parts)} in {text!r}")
-    values = []
-    for name, s in zip(("X", "Y", "Z", "A", "B", "G"), parts):
-        try:
-            v = float(s)
-        except ValueError:
-            raise InputError(f"--{what}: {name} is not a number: {s!r}") from None
-        if not math.isfinite(v):
-            raise InputError(f"--{what}: {name} must be finite, got {s!r}")
-        values.append(v)
-    return Pose.from_sequence(values)
 
 
 def parse_weights(text: str) -> tuple[float, float, float]:
