@@ -426,8 +426,12 @@ STOP_DISTANCE_MM = 4.0 + 0.02
 STILL_MM = 0.011  # one 10 µm grating line (rotary: 0.0004°)
 FINAL_MM, FINAL_DEG = 0.05, 0.01  # the required final-pose tolerance, per joint
 LINEAR = np.array([j not in (3, 7) for j in range(8)])
-#: seconds after "docking:" before the e-stop / signal / kill: mid-move (moves are ~5 s)
-MID_MOVE_S = 1.5
+#: J1 travel, heard on the bus, that shows the dock's stream is moving the drives: the e-stop /
+#: signal / kill of a mid-move test comes right after it (the moves are ~6 s, J1 ~40 mm)
+MOVING_MM = 1.0
+#: far_goal's reach for the long docks (x, y, z mm): a fastest plan of ~6 s, so a stop
+#: triggered once J1 moves, plus a process start-up under load, still lands mid-move
+LONG_REACH_MM = (40.0, 12.0, 6.0)
 
 
 def within(a, b, mm: float, deg: float) -> bool:
@@ -451,13 +455,42 @@ def start_long_dock(axes, mech, out, name: str):
     prints "docking:" (the stream starts right after)."""
     home = prepare(axes, out, name)
     here = joints_now(axes.port) if not home else np.zeros(8)
-    goal = far_goal(mech, here)
+    goal = far_goal(mech, here, LONG_REACH_MM)
     rec = out / f"{name}.mcap"
     b = dockctl(["dock", *home, "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(axes.port),
                  "--record", str(rec)], out, f"{name}-B")
     b.wait_for_stderr("docking:", 90.0)
     axes.homed = True
     return b, rec, goal
+
+
+def wait_until_moving(axes, b: Proc, timeout_s: float = 30.0) -> float:
+    """Block until the drives' own feedback (TPDO1 heard on the bus) shows J1 MOVING_MM away
+    from where it was first heard: the stream is driving the axes, whatever the load did to
+    the start-up. Fails if B ends first. Returns the monotonic time."""
+    bus = open_bus(axes.port)
+    first = None
+    try:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            msg = bus.recv(0.1)
+            if msg is None or msg.arbitration_id != 0x181:
+                if msg is None and b.poll() is not None:
+                    pytest.fail(f"{b.name} ended (exit {b.popen.returncode}) before J1 moved "
+                                f"{b.diagnosis()}; stderr:\n{b.stderr}")
+                continue
+            try:
+                fb = FeedbackPdo.decode(msg.arbitration_id, bytes(msg.data))
+            except (DecodeError, ValueError):
+                continue
+            j1 = SCALINGS[0].from_counts(fb.position_counts)
+            first = j1 if first is None else first
+            if abs(j1 - first) >= MOVING_MM:
+                return time.monotonic()
+    finally:
+        bus.shutdown()
+    pytest.fail(f"J1 did not move {MOVING_MM} mm within {timeout_s} s of \"docking:\" "
+                f"{b.diagnosis()}; stderr:\n{b.stderr}")
 
 
 def stopped_after_reset(axes, out, name: str):

@@ -16,7 +16,6 @@ import pytest
 from mp_rig import (
     FINAL_DEG,
     FINAL_MM,
-    MID_MOVE_S,
     PLAN_FAST,
     bus_args,
     estop_events,
@@ -29,6 +28,7 @@ from mp_rig import (
     start_long_dock,
     stream_slots,
     stream_start_s,
+    wait_until_moving,
     within,
 )
 
@@ -160,7 +160,7 @@ def test_status_from_another_process_leaves_a_running_dock_alone(axes, mech, mod
     stop, disable or otherwise disturb B's motion."""
     b, rec_path, goal = start_long_dock(axes, mech, module_dir, "busy")
     try:
-        time.sleep(MID_MOVE_S)
+        wait_until_moving(axes, b)
         status = run_dockctl(["status", *bus_args(axes.port), "--json"], module_dir,
                              "busy-status", 30)
         rc = b.wait(60)

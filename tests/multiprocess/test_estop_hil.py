@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 from mp_rig import (
     LINEAR,
-    MID_MOVE_S,
     STILL_MM,
     assert_mid_move_stop,
     bus_args,
@@ -25,6 +24,7 @@ from mp_rig import (
     ik,
     run_dockctl,
     start_long_dock,
+    wait_until_moving,
     stopped_after_reset,
 )
 
@@ -44,7 +44,7 @@ def mech():
 def estop_run(axes, mech, module_dir):
     b, rec_path, goal = start_long_dock(axes, mech, module_dir, "estop")
     try:
-        time.sleep(MID_MOVE_S)
+        wait_until_moving(axes, b)
         c = run_dockctl(["estop", *bus_args(axes.port), "--json"], module_dir, "estop-C", 30)
         rc_b = b.wait(40)
         stderr_b = b.stderr + b.diagnosis()
@@ -103,7 +103,7 @@ def test_interrupt_of_the_dock_is_an_estop(sig, axes, mech, module_dir):
     name = f"int-{sig.name}"
     b, rec_path, goal = start_long_dock(axes, mech, module_dir, name)
     try:
-        time.sleep(MID_MOVE_S)
+        wait_until_moving(axes, b)
         t_sig = b.signal(sig)
         rc = b.wait(30)
         stderr = b.stderr

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 from mp_rig import (
     LINEAR,
-    MID_MOVE_S,
     STILL_MM,
     Listener,
     bus_args,
@@ -21,6 +20,7 @@ from mp_rig import (
     ik,
     run_dockctl,
     start_long_dock,
+    wait_until_moving,
     stream_start_s,
 )
 
@@ -39,7 +39,7 @@ def mech():
 def test_sigkill_of_the_dock_stops_the_drives_and_the_recording_salvages(axes, mech, module_dir):
     b, rec_path, goal = start_long_dock(axes, mech, module_dir, "killB")
     try:
-        time.sleep(MID_MOVE_S)
+        wait_until_moving(axes, b)
         t_kill = b.signal(signal.SIGKILL)
         b.wait(10)
     finally:
@@ -83,7 +83,7 @@ ESTOP_S = 1.0  # configs/machine.yaml timeouts.estop_s: how long B waits for the
 def drives_killed(axes, mech, module_dir):
     b, rec_path, _ = start_long_dock(axes, mech, module_dir, "killA")
     try:
-        time.sleep(MID_MOVE_S)
+        wait_until_moving(axes, b)
         t_kill = axes.proc.signal(signal.SIGKILL)
         rc = b.wait(90)
         stderr = b.stderr

@@ -16,7 +16,6 @@ from mp_rig import (
     FINAL_DEG,
     FINAL_MM,
     LINEAR,
-    MID_MOVE_S,
     STILL_MM,
     estop_events,
     first_estop,
@@ -24,6 +23,7 @@ from mp_rig import (
     start_long_dock,
     stopped_after_reset,
     stream_start_s,
+    wait_until_moving,
     within,
 )
 
@@ -46,7 +46,7 @@ def mech():
 def _stall(axes, mech, out, name: str, stall_s: float):
     b, rec_path, goal = start_long_dock(axes, mech, out, name)
     try:
-        time.sleep(MID_MOVE_S)
+        wait_until_moving(axes, b)
         t_stop = b.signal(signal.SIGSTOP)
         time.sleep(stall_s)
         t_cont = b.signal(signal.SIGCONT)
