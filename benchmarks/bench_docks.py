@@ -31,6 +31,9 @@ from dockctl.host.recording import read_recording
 
 GROUP = "ff11:7079:7468:6f6e:6465:6d6f:6d63:6173"
 GOAL = "480,144,1216,0,0.1,0"
+#: the other goal of every second dock: the zero pose across processes (the drives stay where
+#: the last dock left them), a second goal embedded (fresh drives start at the zero pose)
+BACK_CROSS, BACK_EMBEDDED = "478,143,1215,0,0,0", "476,142,1214,0,-0.1,0"
 PLAN = ["--select", "fastest", "--population", "30", "--iterations", "20"]
 
 
@@ -116,7 +119,7 @@ def run(docks: int, cross: bool, load: bool) -> dict:
     try:
         for k in range(docks):
             rec = out / f"dock{k}.mcap"
-            goal = GOAL if k % 2 == 0 else "478,143,1215,0,0,0"
+            goal = GOAL if k % 2 == 0 else (BACK_CROSS if cross else BACK_EMBEDDED)
             t0 = time.monotonic()
             r = subprocess.run(_dockctl("dock", "--home", "--goal", goal, *PLAN, *bus,
                                         "--record", str(rec), "--json"),
