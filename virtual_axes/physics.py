@@ -229,8 +229,10 @@ class AxisPhysics:
         self.steps_to_miss += int(steps)
 
     def inject_encoder_glitch(self, counts: int, ticks: int) -> None:
-        """Add ``counts`` to the feedback for ``ticks`` drive ticks (``ticks`` ≤ 0: for good)."""
-        self.glitch_counts = int(counts)
+        """Add ``counts`` to the feedback for ``ticks`` drive ticks (``ticks`` ≤ 0: for good,
+        on top of any earlier lasting glitch: every write is a jump)."""
+        lasting = self.glitch_counts if self.glitch_ticks == 0 else 0
+        self.glitch_counts = lasting + int(counts)
         self.glitch_ticks = int(ticks) if ticks > 0 else 0
         self._update_sensors()
 

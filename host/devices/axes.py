@@ -329,6 +329,17 @@ class Axes:
         return max(DEFAULT_BUFFER_SIZE, 2 * slots_for(self.cfg.lookahead_s,
                                                       self.cfg.stream_period_us))
 
+    def buffered_setpoints(self) -> list[int]:
+        """Setpoints each drive holds in its ip buffer (0x60C4:04, by SDO), J1..J8."""
+        out = []
+        for d, node in zip(self.drives, self.nodes, strict=True):
+            try:
+                out.append(int(node.sdo[od.INTERPOLATION_DATA_CONFIGURATION]
+                               [od.IP_BUFFER_POSITION].raw))
+            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
+                raise _sdo_error(d, "ip buffer read (0x60C4:04)", err) from err
+        return out
+
     def wait_still(self, timeout_s: float, watchdog=None) -> list[str]:
         """After a quick stop: read every live drive's position (0x6064) by SDO until it stops.
 
@@ -408,7 +419,7 @@ class Axes:
         started_s = wall_time_s()
         for d in drives:
             d.send_control(Command.ENABLE_OPERATION.value | CW_NEW_SETPOINT, OpMode.HOMING)
-        self._wait_homing_started(drives, started_s)
+        self._wait_homing_started(drives, started_s, check)
         timeout = max(self.cfg.homing[j].timeout_s for j in joints)
         deadline = time.monotonic() + timeout
         done: set[str] = set()
@@ -435,12 +446,14 @@ class Axes:
             for d in drives:
                 d.send_control(Command.ENABLE_OPERATION.value, OpMode.HOMING)
 
-    def _wait_homing_started(self, drives: Sequence[RemoteDrive], started_s: float) -> None:
+    def _wait_homing_started(self, drives: Sequence[RemoteDrive], started_s: float,
+                             check: Callable[[], None] | None = None) -> None:
         """Wait until each drive shows, in a frame sent after the start, that this homing runs.
 
         A drive that was homed before still reports "homing attained" (bit 12) and "target
         reached" (bit 10) until it has processed the rising bit 4; acting on those bits would
-        read the previous homing's result (docs/protocol.md §10).
+        read the previous homing's result (docs/protocol.md §10). The monitors run meanwhile
+        (``check``): a drive set that dies here is a heartbeat loss, not a late acknowledgement.
 
         Raises:
             MotionAborted: a drive did not acknowledge within the state timeout.
@@ -450,11 +463,19 @@ class Axes:
             if fb is None or fb.frame_s <= started_s:
                 return False
             return not fb.statusword & SW_HOMING_ATTAINED or bool(fb.statusword & SW_HOMING_ERROR)
-        for d in drives:
-            try:
-                d.wait_for(started, self.cfg.state_timeout_s, "homing start acknowledged")
-            except BusError as err:
-                raise MotionAborted(f"homing {d.joint} failed: {err}") from err
+        deadline = time.monotonic() + self.cfg.state_timeout_s
+        while True:
+            if check is not None:
+                check()
+            waiting = [d for d in drives if not started(d)]
+            if not waiting:
+                return
+            if time.monotonic() > deadline:
+                d = waiting[0]
+                raise MotionAborted(f"homing {d.joint} failed: {d.joint} (node {d.node_id}): no "
+                                    f"homing start acknowledged within "
+                                    f"{self.cfg.state_timeout_s:g} s")
+            time.sleep(0.005)
 
     @staticmethod
     def _homing_reason(d: RemoteDrive) -> str:

@@ -37,6 +37,9 @@ from dockctl.protocol.timing import unwrap_slot
 
 logger = logging.getLogger(__name__)
 
+#: how long a silence must last while the host runs (no frame handled) before it trips
+SILENCE_CONFIRM_S = 0.05
+
 #: EMCY codes after which a joint's position can no longer be trusted (re-home).
 POSITION_LOST_CODES = frozenset({
     EmcyCode.MOTOR_BLOCKED, EmcyCode.ENCODER_GLITCH,
@@ -251,6 +254,7 @@ class Watchdog:
         self.drives = drives
         self.limits = limits
         self.safety = safety
+        self._silent_since: tuple[float, int] | None = None  # (wall s, frames handled then)
 
     def check(self, streaming: bool = False, now_s: float | None = None) -> None:
         """Trip on the first problem found (no-op once tripped)."""
@@ -269,7 +273,8 @@ class Watchdog:
             return (f"host fell behind: receive backlog {backlog:.2f} s (limit "
                     f"{lim.receive_backlog_limit_s:g} s)", None)
         silence = clock.silence_s(now_s)
-        if silence > lim.heartbeat_timeout_s and not clock.busy(now_s):
+        if silence > lim.heartbeat_timeout_s and not clock.busy(now_s) and \
+                self._silence_confirmed(now_s):
             return (f"no frame from any drive for {silence * 1000:.0f} ms (limit "
                     f"{lim.heartbeat_timeout_s * 1000:.0f} ms): drives silent or the host's "
                     "receive thread stalled", None)
@@ -286,3 +291,15 @@ class Watchdog:
                     shown = "never" if fb is None else f"{age * 1000:.0f} ms"
                     return (f"{d.joint}: feedback lost (no TPDO1 for {shown})", d.joint)
         return None
+
+    def _silence_confirmed(self, now_s: float) -> bool:
+        """A silence counts only if no frame was handled for :data:`SILENCE_CONFIRM_S` after it
+        was first seen. A host process the OS did not run for a while sees the same silence
+        on waking, but its receive thread then handles the frames queued in the socket within
+        milliseconds (they carry their own stamps, so no heartbeat verdict changes); only a
+        bus that stays silent while the host runs is drives gone silent."""
+        frames = self.clock.frames
+        if self._silent_since is None or self._silent_since[1] != frames:
+            self._silent_since = (now_s, frames)
+            return False
+        return now_s - self._silent_since[0] >= SILENCE_CONFIRM_S

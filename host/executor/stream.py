@@ -1,7 +1,8 @@
 """Streaming a joint profile to the eight drives in interpolated position mode (mode 7).
 
 Follows the host rules of docs/protocol.md §9 as one object with phases, after Klipper's
-``toolhead.py``: :meth:`Stream.prefill` (slots 0..lookahead), :meth:`Stream.arm` (all eight to
+``toolhead.py``: :meth:`Stream.prefill` (slots 0..lookahead), :meth:`Stream.confirm_prefill` (each drive's buffer read back),
+:meth:`Stream.arm` (all eight to
 mode 7 with bit 4, no SYNC in between), :meth:`Stream.start` (one start SYNC), :meth:`Stream.run`
 (keep every drive ``lookahead`` ahead, SYNC every 100 ms, watchdog, health) and
 :meth:`Stream.finish`. The slot arithmetic is the pure :class:`StreamClock`.
@@ -122,6 +123,7 @@ class Stream:
                             period_s=self.timing.period_s,
                             lookahead_s=self.timing.lookahead_slots * self.timing.period_s)
         self.prefill()
+        self.confirm_prefill()
         self.arm()
         self.start()
         try:
@@ -134,6 +136,27 @@ class Stream:
         """Slots 0..lookahead into every drive's buffer (rule 3)."""
         for k in range(self.timing.prefill_slots):
             self._send_slot(k)
+        self._abort_if_tripped()
+
+    def confirm_prefill(self) -> None:
+        """Every drive holds the whole prefill before the start SYNC (rule 5): read back
+        0x60C4:04 (setpoints buffered). A path that delays setpoint frames (a gateway, a busy
+        drive) then delays the start instead of underrunning slot 0 or 1; a drive that does
+        not hold them within the state timeout trips before anything moves."""
+        want = self.timing.prefill_slots
+        deadline = time.monotonic() + self.cfg.state_timeout_s
+        while True:
+            held = self.axes.buffered_setpoints()
+            short = [(d.joint, n) for d, n in zip(self.axes.drives, held, strict=True)
+                     if n < want]
+            if not short or self.safety.tripped is not None:
+                break
+            if time.monotonic() > deadline:
+                joint, n = short[0]
+                self.safety.trip(f"{joint} holds {n} of the {want} prefilled setpoints after "
+                                 f"{self.cfg.state_timeout_s:g} s: not starting", joint=joint)
+                break
+            time.sleep(0.02)
         self._abort_if_tripped()
 
     def arm(self) -> None:

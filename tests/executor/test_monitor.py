@@ -5,7 +5,6 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
-
 from dockctl.host.devices.drive import Feedback
 from dockctl.host.devices.state import Machine
 from dockctl.host.executor.clock import SendCounter, StreamClock, StreamTiming
@@ -62,7 +61,7 @@ def test_frames_sent_before_the_start_sync_never_merge_into_a_stream_period():
     for j in (1, 5):
         mon.on_feedback(DRIVES[j], _fb(25.0 + j, 0x1237, stale_slot, t0 + 0.001))
     # the stream: every drive moves together along x (a rigid translation)
-    for k in range(0, 1800):
+    for k in range(1800):
         x = 0.01 * k
         for j, d in enumerate(DRIVES):
             pos = x if j in (0, 4) else 0.0
@@ -85,3 +84,25 @@ def test_a_real_strain_still_trips():
             mon.on_feedback(d, _fb(pos, 0x1237, k, k * 0.004))
     assert safety.tripped is not None and "rigid-body" in safety.tripped.reason
     assert link.sent == [(0x000, bytes((0x80, 0x00)))]  # the e-stop frame 000#8000
+
+
+def test_a_silence_trips_only_if_it_lasts_while_the_host_runs():
+    """A host the OS did not run for 0.4 s wakes to a silence it cannot tell from a dead bus;
+    its receive thread then handles the queued frames at once. Only a silence that stays
+    while the host runs (no frame handled for SILENCE_CONFIRM_S) trips."""
+    from dockctl.host.executor.monitor import SILENCE_CONFIRM_S, Watchdog
+    from dockctl.host.transport.clock import BusClock
+
+    limits = monitor_limits(load_machine_config())
+    clock = BusClock()
+    dog = Watchdog(clock, [], limits, safety=None)
+    clock.on_frame(100.0, 100.0)
+    woke = 100.0 + limits.heartbeat_timeout_s + 0.1
+    assert dog.problem(False, woke) is None  # first sight of the silence
+    clock.on_frame(woke - 0.001, woke + 0.002)  # the queued frames, handled on waking
+    assert dog.problem(False, woke + SILENCE_CONFIRM_S + 0.01) is None
+    # the bus really silent: first sight, then the same silence SILENCE_CONFIRM_S later
+    later = woke + 1.0
+    assert dog.problem(False, later) is None
+    reason, _ = dog.problem(False, later + SILENCE_CONFIRM_S + 0.001)
+    assert reason.startswith("no frame from any drive")

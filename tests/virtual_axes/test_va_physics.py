@@ -125,6 +125,17 @@ def test_missed_steps_and_encoder_glitch() -> None:
     assert p.raw_counts == before
 
 
+def test_every_lasting_encoder_glitch_is_a_jump_of_its_own() -> None:
+    """0x2020:05 written twice with the same value: two jumps (the second is not lost in the
+    first's offset), so a drive glitched before shows the next glitch as well."""
+    p = physics_of(axis("J1", initial_position_mm=0.0, power_up_counts=0))
+    before = p.raw_counts
+    p.inject_encoder_glitch(3000, 0)
+    assert p.raw_counts == before + 3000
+    p.inject_encoder_glitch(3000, 0)
+    assert p.raw_counts == before + 6000
+
+
 def test_power_up_forgets_the_counter_but_not_the_place() -> None:
     p = physics_of(axis("J1", initial_position_mm=12.0, power_up_counts=0))
     run(p, 3000.0, 500)
