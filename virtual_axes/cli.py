@@ -77,18 +77,41 @@ def bus_kwargs_from(args: argparse.Namespace) -> dict[str, Any]:
 def _raise_priority() -> str:
     """Real drives are never late: where the OS allows it the drive process runs at nice -10
     (its loop thread inherits it), so ordinary load on the machine does not starve the
-    simulated firmware (docs/virtual_axes.md)."""
+    simulated firmware (docs/virtual_axes.md). With Linux autogroups a nice value only ranks
+    threads within one session, so the session's autogroup is raised too (the drive process
+    is meant to run as a session of its own, like a separate controller)."""
     try:
         os.setpriority(os.PRIO_PROCESS, 0, -10)
-        return "nice -10"
+        got = "nice -10"
     except (AttributeError, OSError):
         return "normal priority (raising it is not permitted here)"
+    if _set_autogroup_nice(-10):
+        got += ", autogroup nice -10"
+    return got
+
+
+def _autogroup_nice() -> int | None:
+    try:
+        with open("/proc/self/autogroup") as f:
+            return int(f.read().split()[-1])  # "/autogroup-286 nice 0"
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _set_autogroup_nice(nice: int) -> bool:
+    try:
+        with open("/proc/self/autogroup", "w") as f:
+            f.write(str(nice))
+        return True
+    except OSError:
+        return False
 
 
 def run(args: argparse.Namespace) -> int:
     """Host the drives until SIGINT/SIGTERM."""
     stop = threading.Event()
     sys.setswitchinterval(0.0005)  # the drive thread must not wait 5 ms for the GIL
+    old_group = _autogroup_nice()
     logger.info("drive process at %s", _raise_priority())
 
     def _on_signal(signum: int, frame: object) -> None:
@@ -136,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        if old_group is not None and _autogroup_nice() != old_group:
+            _set_autogroup_nice(old_group)  # the session the drives ran in, as it was
 
 
 def summarise(stats: LoopStats) -> dict[str, Any]:

@@ -88,6 +88,7 @@ class Axes:
             self.drives.append(RemoteDrive(link, JOINTS[j].name, node_id, JOINTS[j].scaling,
                                            on_emcy=on_emcy, on_feedback=on_feedback))
         self._hb_stop = threading.Event()
+        self.host_heartbeat_started_s: float | None = None  # wall s of the first one sent
         self._hb_thread: threading.Thread | None = None
         self.host_heartbeat_paused = threading.Event()  # test hook: a host stall of heartbeats
 
@@ -106,6 +107,7 @@ class Axes:
                         self.link.send_message(*frame)
                     except BusError as err:
                         logger.error("host heartbeat: %s", err)
+        self.host_heartbeat_started_s = wall_time_s()
         self.link.send_message(*frame)
         self._hb_thread = threading.Thread(target=run, name="host-heartbeat", daemon=True)
         self._hb_thread.start()

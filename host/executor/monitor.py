@@ -19,7 +19,7 @@ from __future__ import annotations
 import logging
 import math
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,6 +113,9 @@ class FeedbackMonitor:
         self._ref_slot = 0
         self.latest = np.full(8, np.nan)
         self.latest_host_s = math.nan
+        #: frame time before which a drive's "host heartbeat lost" is about the previous master
+        #: (None: this host's heartbeat has not started): set by the session
+        self.previous_master_until_s: Callable[[], float | None] = lambda: -math.inf
         self.reset_counters()
 
     def reset_counters(self) -> None:
@@ -148,6 +151,12 @@ class FeedbackMonitor:
                             raw=emcy.encode()[1].hex())
         if code is EmcyCode.NO_ERROR:
             return
+        if code is EmcyCode.HOST_HEARTBEAT_LOST and self._previous_masters(drive):
+            self.recorder.event(EventKind.WARNING, f"{drive.joint}: reports the previous "
+                                "command's host heartbeat lost (before this host's heartbeat "
+                                "could time out): the drive's parked state, not a trip",
+                                joint=drive.joint)
+            return
         if code is EmcyCode.NETWORK_ESTOP:
             # Ours (already tripped: trip() is a no-op) or another process's `dockctl estop`
             # on a shared bus: either way this motion is over, with that reason.
@@ -156,6 +165,15 @@ class FeedbackMonitor:
         if code in POSITION_LOST_CODES:
             self.safety.lose_position(f"{drive.joint}: {text}")
         self.safety.trip(f"{drive.joint}: {text.replace('(0x', '(EMCY 0x', 1)}", drive.joint)
+
+    def _previous_masters(self, drive: RemoteDrive) -> bool:
+        """Whether a "host heartbeat lost" EMCY cannot be about this host: a drive times out
+        ``0x1016`` after this host's first heartbeat at the earliest, so an EMCY stamped
+        before that is the previous command's heartbeat ending (a held lift parked in QUICK
+        STOP ACTIVE reports it once the command is gone)."""
+        until = self.previous_master_until_s()
+        frame_s = getattr(drive, "emcy_frame_s", None)
+        return until is None or (frame_s is not None and frame_s < until)
 
     def on_feedback(self, drive: RemoteDrive, fb: Feedback) -> None:
         j = JOINT_INDEX[drive.joint]

@@ -9,6 +9,15 @@ through :data:`LOW_PRIORITY_LAUNCH`, which lowers itself to nice 5 before it imp
 below the motion process, yet not starved by ordinary load (at ``SCHED_IDLE`` a 30 x 20 plan took
 25 s beside other jobs). Threads inherit the nice value.
 
+On Linux with autogrouping (``/proc/sys/kernel/sched_autogroup_enabled`` = 1, the default of
+most desktop and server kernels) a nice value only ranks the threads of one session against each
+other: every session (a terminal, a service) gets an equal share first. Three CPU hogs started
+in another terminal then still take three quarters of the machine from a nice -10 dock
+(measured: 146 ms worst wake-up latency beside three hogs, 32 ms with the autogroup raised
+too, docs/testing.md). So the motion process also raises its session's autogroup
+(``/proc/self/autogroup``) to the same nice for the duration of the motion and puts the old
+value back afterwards; the planner child shares that autogroup at nice 5, below the motion.
+
 The real-time round-robin policy was measured and rejected: with more than one real-time
 process on two cores (the host, the drive process, a second dockctl) a CPU-bound real-time
 thread delays the others by whole 100 ms time slices, and the drives saw the host heartbeat
@@ -37,13 +46,39 @@ LOW_PRIORITY_LAUNCH = (
 )
 
 
+AUTOGROUP = "/proc/self/autogroup"
+
+
+def autogroup_nice() -> int | None:
+    """This session's autogroup nice (None where the kernel has no autogroups)."""
+    try:
+        with open(AUTOGROUP) as f:
+            return int(f.read().split()[-1])  # "/autogroup-286 nice 0"
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def set_autogroup_nice(nice: int) -> bool:
+    """Set this session's autogroup nice; False where not possible or not permitted."""
+    try:
+        with open(AUTOGROUP, "w") as f:
+            f.write(str(nice))
+        return True
+    except OSError:
+        return False
+
+
 def raise_priority() -> str:
-    """Raise this process (its current and future threads) as far as allowed; say how far."""
+    """Raise this process (its current and future threads), and its session's autogroup, as
+    far as allowed; say how far."""
     try:
         os.setpriority(os.PRIO_PROCESS, 0, NICE_RAISED)
         got = f"nice {NICE_RAISED}"
     except (AttributeError, OSError):
         got = "normal priority (raising it is not permitted here)"
+    if autogroup_nice() is not None:
+        got += (f", autogroup nice {NICE_RAISED}" if set_autogroup_nice(NICE_RAISED)
+                else ", autogroup unchanged (not permitted)")
     logger.info("motion process at %s", got)
     return got
 
@@ -62,6 +97,7 @@ def raised_priority() -> Iterator[str]:
     except (AttributeError, OSError):
         yield raise_priority()
         return
+    old_group = autogroup_nice()
     try:
         yield raise_priority()
     finally:
@@ -70,6 +106,8 @@ def raised_priority() -> Iterator[str]:
             os.setpriority(os.PRIO_PROCESS, 0, old_nice)
         except OSError as err:  # pragma: no cover - lowering is always permitted
             logger.warning("could not restore the priority: %s", err)
+        if old_group is not None and autogroup_nice() != old_group:
+            set_autogroup_nice(old_group)
 
 
 def lower_priority() -> str:

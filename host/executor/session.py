@@ -87,9 +87,16 @@ class Session:
         self.axes = Axes(self.link, cfg, on_emcy=self.monitor.on_emcy,
                          on_feedback=self.monitor.on_feedback,
                          strokes=[j.limit(0) for j in mech.joints])
+        self.monitor.previous_master_until_s = self._previous_master_until_s
         self.watchdog = Watchdog(self.link.clock, self.axes.drives, self.limits, self.safety)
         self.estop_latency_s: float | None = None
         self._enabled_here = False
+
+    def _previous_master_until_s(self) -> float | None:
+        """Frame time until which a drive's "host heartbeat lost" is the previous command's
+        (None before this host's heartbeat starts)."""
+        started = self.axes.host_heartbeat_started_s
+        return None if started is None else started + self.cfg.host_heartbeat_timeout_s
 
     # ---- recording taps ---------------------------------------------------------------------
     def _record_frame(self, msg: can.Message, direction: str) -> None:

@@ -106,3 +106,23 @@ def test_a_silence_trips_only_if_it_lasts_while_the_host_runs():
     assert dog.problem(False, later) is None
     reason, _ = dog.problem(False, later + SILENCE_CONFIRM_S + 0.001)
     assert reason.startswith("no frame from any drive")
+
+
+def test_the_previous_commands_host_heartbeat_loss_is_not_a_trip():
+    """A held lift parked in QUICK STOP ACTIVE reports "host heartbeat lost" 250 ms after the
+    previous command's heartbeat ended; if that EMCY reaches the next command before its own
+    heartbeat could have timed out, it is the drive's parked state, not a trip. After that,
+    the same EMCY is this host's heartbeat lost and trips."""
+    from dockctl.protocol.emcy import EmcyCode
+    from dockctl.protocol.frames import Emcy
+
+    mon, safety, _ = _monitor()
+    started = 1000.0
+    mon.previous_master_until_s = lambda: started + 0.25
+    emcy = Emcy(3, EmcyCode.HOST_HEARTBEAT_LOST, 0x11, 0x0217, 0, 0)
+    j3 = SimpleNamespace(joint="J3", emcy_frame_s=started + 0.1)
+    mon.on_emcy(j3, emcy)
+    assert safety.tripped is None
+    j3.emcy_frame_s = started + 0.3
+    mon.on_emcy(j3, emcy)
+    assert safety.tripped is not None and "host heartbeat lost" in safety.tripped.reason
