@@ -11,6 +11,13 @@ receive backlog (p99 and maximum) and, for aborted docks, the reason. Times come
 recordings, not from this script's clock.
 
     python benchmarks/bench_docks.py --docks 10 [--cross-process] [--load] [--json OUT]
+    python benchmarks/bench_docks.py --docks 20 --cross-process --estop [--load]
+
+``--estop``: each dock is stopped mid-move by ``dockctl estop`` from another process (2 s after
+the dock prints "docking:", then ``dockctl reset`` before the next). The e-stop latency is read
+from the dock's recording (the "all drives stopped" event: the e-stop frame's send stamp to the
+last drive's EMCY 0x9000, on frame timestamps) and from ``estop --json`` (its own frame to the
+last acknowledgement).
 """
 
 from __future__ import annotations
@@ -26,7 +33,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from dockctl.host.recording import read_recording
 
 GROUP = "ff11:7079:7468:6f6e:6465:6d6f:6d63:6173"
@@ -42,26 +48,29 @@ def _dockctl(*args: str) -> list[str]:
 
 
 def _start_load(bus_args: list[str], out: Path, cross: bool) -> list[subprocess.Popen]:
-    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(3)]
+    """The load, each program in a session of its own, as if started from other terminals
+    (with Linux autogroups that is what decides the CPU shares: docs/testing.md)."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"],
+                              start_new_session=True) for _ in range(3)]
     if cross:
         port = bus_args[bus_args.index("--port") + 1]
         procs.append(subprocess.Popen(
             [sys.executable, "-m", "can.logger", "-i", "udp_multicast", "-c", GROUP,
              "--bus-kwargs", f"port={port}", "-f", str(out / "bus.log")],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
         procs.append(subprocess.Popen(
             [sys.executable, "-c",
              "import subprocess, sys, time\n"
              "while True:\n"
              f"    subprocess.run({_dockctl('status', *bus_args)!r}, capture_output=True)\n"
-             "    time.sleep(2)\n"]))
+             "    time.sleep(2)\n"], start_new_session=True))
     return procs
 
 
 def _stream_health(path: Path) -> list[dict]:
     """Every ``/stream/health`` sample of a recording (salvaging a torn file)."""
-    from mcap.stream_reader import StreamReader
     from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
 
     topics: dict[int, str] = {}
     out = []
@@ -104,7 +113,40 @@ def _health(path: Path) -> dict:
     return out
 
 
-def run(docks: int, cross: bool, load: bool) -> dict:
+def _estop_latencies(rec_path: Path) -> list[float]:
+    rec = read_recording(rec_path)
+    return [float(e.fields["latency_ms"]) for e in rec.events if e.kind == "estop"
+            and e.reason.startswith("all drives stopped")
+            and (e.fields or {}).get("latency_ms") is not None]
+
+
+def _dock_with_estop(bus: list[str], goal: str, rec: Path, out: Path, k: int) -> dict:
+    """A dock stopped by ``dockctl estop`` from another process 2 s after "docking:"."""
+    err_path = out / f"dock{k}.err"
+    with open(err_path, "w") as err:
+        b = subprocess.Popen(_dockctl("dock", "--home", "--goal", goal, *PLAN, *bus, "--record",
+                                      str(rec)), stdout=subprocess.DEVNULL, stderr=err)
+        deadline = time.monotonic() + 240
+        while b.poll() is None and time.monotonic() < deadline:
+            if "docking:" in err_path.read_text(errors="replace"):
+                break
+            time.sleep(0.05)
+        time.sleep(2.0)
+        c = subprocess.run(_dockctl("estop", *bus, "--json"), capture_output=True, text=True,
+                           timeout=60)
+        rc = b.wait(120)
+    row: dict = {"rc": rc, "estop_rc": c.returncode}
+    try:
+        row["estop_cli_latency_ms"] = json.loads(c.stdout)["latency_ms"]
+    except (ValueError, KeyError, TypeError):
+        row["estop_cli_latency_ms"] = None
+    if rec.exists():
+        row["estop_recorded_latency_ms"] = _estop_latencies(rec)
+    subprocess.run(_dockctl("reset", *bus), capture_output=True, timeout=60)
+    return row
+
+
+def run(docks: int, cross: bool, load: bool, estop: bool = False) -> dict:
     out = Path(tempfile.mkdtemp(prefix="bench-docks-"))
     port = str(random.Random(os.getpid()).randint(20000, 60000))
     bus = ["--interface", "udp_multicast", "--port", port] if cross else []
@@ -112,7 +154,8 @@ def run(docks: int, cross: bool, load: bool) -> dict:
     if cross:
         axes = subprocess.Popen([sys.executable, "-m", "dockctl.virtual_axes", "--interface",
                                  "udp_multicast", "--channel", GROUP, "--port", port],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)  # a controller of its own
         time.sleep(2.0)
     loads = _start_load(bus, out, cross) if load else []
     rows = []
@@ -121,6 +164,12 @@ def run(docks: int, cross: bool, load: bool) -> dict:
             rec = out / f"dock{k}.mcap"
             goal = GOAL if k % 2 == 0 else (BACK_CROSS if cross else BACK_EMBEDDED)
             t0 = time.monotonic()
+            if estop:
+                row = {"dock": k, **_dock_with_estop(bus, goal, rec, out, k),
+                       "wall_s": time.monotonic() - t0}
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+                continue
             r = subprocess.run(_dockctl("dock", "--home", "--goal", goal, *PLAN, *bus,
                                         "--record", str(rec), "--json"),
                                capture_output=True, text=True, timeout=300)
@@ -135,9 +184,19 @@ def run(docks: int, cross: bool, load: bool) -> dict:
             p.terminate()
         for p in loads + ([axes] if axes else []):
             p.wait(timeout=10)
-    done = sum(1 for r in rows if r["rc"] == 0)
-    return {"docks": docks, "completed": done, "cross_process": cross, "load": load,
-            "load_average": os.getloadavg(), "rows": rows}
+    done = sum(1 for r in rows if r["rc"] == (3 if estop else 0))
+    out_doc = {"docks": docks, "completed": done, "cross_process": cross, "load": load,
+               "load_average": os.getloadavg(), "rows": rows}
+    if estop:
+        lat = np.array([v for r in rows for v in r.get("estop_recorded_latency_ms", [])])
+        cli = np.array([r["estop_cli_latency_ms"] for r in rows
+                        if r.get("estop_cli_latency_ms") is not None])
+        for key, a in (("recorded", lat), ("estop_cli", cli)):
+            if a.size:
+                out_doc[f"{key}_latency_ms"] = {"n": int(a.size), "p50": float(np.median(a)),
+                                                "p99": float(np.percentile(a, 99)),
+                                                "max": float(a.max())}
+    return out_doc
 
 
 def main() -> int:
@@ -145,10 +204,18 @@ def main() -> int:
     ap.add_argument("--docks", type=int, default=10)
     ap.add_argument("--cross-process", action="store_true")
     ap.add_argument("--load", action="store_true")
+    ap.add_argument("--estop", action="store_true",
+                    help="stop each dock by dockctl estop from another process (cross-process)")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
-    result = run(args.docks, args.cross_process, args.load)
-    print(f"{result['completed']} of {result['docks']} docks completed "
+    if args.estop and not args.cross_process:
+        ap.error("--estop needs --cross-process (another process sends the e-stop)")
+    result = run(args.docks, args.cross_process, args.load, args.estop)
+    for key in ("recorded_latency_ms", "estop_cli_latency_ms"):
+        if key in result:
+            print(f"e-stop latency ({key}): {result[key]}")
+    print(f"{result['completed']} of {result['docks']} docks "
+          f"{'stopped by the e-stop as asked' if args.estop else 'completed'} "
           f"({'cross-process' if args.cross_process else 'embedded'}, "
           f"{'under load' if args.load else 'idle'}; load average {result['load_average']})")
     if args.json:

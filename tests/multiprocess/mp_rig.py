@@ -23,7 +23,6 @@ from typing import ClassVar
 import can
 import numpy as np
 import pytest
-
 from dockctl.host.transport.bus import LOCAL_GROUP
 from dockctl.protocol.errors import DecodeError
 from dockctl.protocol.frames import Emcy, Heartbeat
@@ -40,7 +39,7 @@ PORT_LO, PORT_HI = 43200, 60000
 SCALINGS = [KYCT140_SCALING if j in (3, 7) else KYCT125_SCALING for j in range(8)]
 DOCKCTL = [sys.executable, "-m", "dockctl.host"]
 #: a small, quick planner run
-PLAN_FAST = ["--select", "fastest", "--population", "30", "--iterations", "20"]
+PLAN_FAST = ["--select", "fastest", "--population", "12", "--iterations", "5"]
 
 _ports = itertools.count()
 

@@ -9,10 +9,10 @@ what B recorded, not only on exit codes.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
+from dockctl.host.planning import load_mechanism
+from dockctl.host.recording import read_recording
 from mp_rig import (
     FINAL_DEG,
     FINAL_MM,
@@ -31,9 +31,6 @@ from mp_rig import (
     wait_until_moving,
     within,
 )
-
-from dockctl.host.planning import load_mechanism
-from dockctl.host.recording import read_recording
 
 pytestmark = pytest.mark.multiprocess
 

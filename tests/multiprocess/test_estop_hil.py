@@ -10,10 +10,11 @@ drives stand still where the recording left them (positions heard from the test 
 from __future__ import annotations
 
 import signal
-import time
 
 import numpy as np
 import pytest
+from dockctl.host.planning import load_mechanism
+from dockctl.host.recording import read_recording
 from mp_rig import (
     LINEAR,
     STILL_MM,
@@ -24,12 +25,9 @@ from mp_rig import (
     ik,
     run_dockctl,
     start_long_dock,
-    wait_until_moving,
     stopped_after_reset,
+    wait_until_moving,
 )
-
-from dockctl.host.planning import load_mechanism
-from dockctl.host.recording import read_recording
 
 pytestmark = pytest.mark.multiprocess
 

@@ -7,10 +7,11 @@ the SIGKILL of A comes last.
 from __future__ import annotations
 
 import signal
-import time
 
 import numpy as np
 import pytest
+from dockctl.host.planning import load_mechanism
+from dockctl.host.recording import read_recording
 from mp_rig import (
     LINEAR,
     STILL_MM,
@@ -20,12 +21,9 @@ from mp_rig import (
     ik,
     run_dockctl,
     start_long_dock,
-    wait_until_moving,
     stream_start_s,
+    wait_until_moving,
 )
-
-from dockctl.host.planning import load_mechanism
-from dockctl.host.recording import read_recording
 
 pytestmark = pytest.mark.multiprocess
 

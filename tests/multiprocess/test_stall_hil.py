@@ -12,6 +12,8 @@ import time
 
 import numpy as np
 import pytest
+from dockctl.host.planning import load_mechanism
+from dockctl.host.recording import read_recording
 from mp_rig import (
     FINAL_DEG,
     FINAL_MM,
@@ -27,14 +29,12 @@ from mp_rig import (
     within,
 )
 
-from dockctl.host.planning import load_mechanism
-from dockctl.host.recording import read_recording
-
 pytestmark = pytest.mark.multiprocess
 
 #: 20 mm/s at most (configs/mechanism.yaml) for one 4 ms period, with margin: a larger step
 #: between consecutive feedback periods is a jump
-from mp_rig import PERIOD_S  # noqa: E402  configs/machine.yaml stream.period_s
+from mp_rig import PERIOD_S
+
 MAX_STEP_MM = 20.0 * PERIOD_S * 2.5
 
 
