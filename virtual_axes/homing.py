@@ -111,6 +111,13 @@ class HomingProcedure:
         self._direction = -shape.active_dir if signal_active else shape.active_dir
 
     @property
+    def heading(self) -> int:
+        """The direction this procedure drives the axis next (+1/-1; 0 when it is done)."""
+        if self.shape is None or self.phase in (Phase.ATTAINED, Phase.ERROR):
+            return 0
+        return self.shape.final_dir if self.phase is Phase.LATCH else self._direction
+
+    @property
     def signal(self) -> Signal:
         return Signal.NONE if self.shape is None else self.shape.signal
 
@@ -128,7 +135,9 @@ class HomingProcedure:
         Args:
             position, velocity: current demand (counts, counts/s).
             signal_active: the method's input now.
-            other_limit: a limit switch that is not the method's input is active.
+            other_limit: a limit switch that is not the method's input is active in the
+                direction of travel (one behind the axis, e.g. a lift resting on its lower
+                switch while homing upwards, does not count).
             actual_counts: position actual value (latched at the edge).
         """
         phase = self.phase

@@ -187,8 +187,11 @@ class OperatingModes:
             return
         p = self.physics
         signal = self._signal(procedure.signal)
-        other = (p.neg_limit and procedure.signal is not Signal.NEGATIVE_LIMIT) or (
-            p.pos_limit and procedure.signal is not Signal.POSITIVE_LIMIT
+        # a limit switch ends the homing only in the direction of travel: an axis resting on
+        # one switch (a de-energised lift that sank onto its lower switch) homes away from it
+        heading = (self.demand_velocity > 0) - (self.demand_velocity < 0) or procedure.heading
+        other = (p.neg_limit and procedure.signal is not Signal.NEGATIVE_LIMIT and heading < 0) or (
+            p.pos_limit and procedure.signal is not Signal.POSITIVE_LIMIT and heading > 0
         )
         before = procedure.phase
         self.demand, self.demand_velocity = procedure.tick(

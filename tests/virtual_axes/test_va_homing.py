@@ -96,6 +96,17 @@ def test_wrong_home_switch_polarity_ends_in_a_homing_error(rig_factory) -> None:
     assert not drive.homed
 
 
+def test_a_limit_switch_behind_the_axis_does_not_end_the_homing(rig_factory) -> None:
+    """An axis resting on its negative limit switch (a de-energised lift sunk to its lower end)
+    homes with method 19 upwards, away from the switch; only a switch in the direction of
+    travel is a homing error (the test above)."""
+    rig = rig_factory(config(-53.0, "positive"))  # the negative switch is active at -52 mm
+    start_homing(rig, 19)
+    assert wait_homing(rig, max_ticks=60_000) is HomingStatus.COMPLETED
+    assert abs(rig.drives.true_position(NODE)) < 0.05
+    assert rig.drives.drive(NODE).homed
+
+
 def test_unsupported_method_is_refused_with_an_emcy(rig) -> None:
     start_homing(rig, 1)
     rig.step(5)
