@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dockctl.host.configuration.files import find_config
-from dockctl.host.planning._yaml import Section, load_yaml_mapping
+from dockctl.host.configuration.yaml_files import Section, load_yaml_mapping
 from dockctl.protocol.cia402 import HomingMethod
 from dockctl.protocol.joints import JOINT_NAMES, JOINTS
 from dockctl.protocol.timing import SUPPORTED_PERIODS_US

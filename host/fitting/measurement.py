@@ -1,8 +1,8 @@
 """Measurement files: what an instrument saw of the two segments (format: docs/fitting.md).
 
-Read strictly through the project's YAML loader (``host/planning/_yaml.py``): unknown and
-duplicate keys, NaN, wrong shapes and out-of-range numbers are refused in one line naming the
-file, the line and the key. Point lists may live in a CSV file beside the YAML.
+Read strictly through the project's YAML loader (``host/configuration/yaml_files.py``):
+unknown and duplicate keys, NaN, wrong shapes and out-of-range numbers are refused in one line
+naming the file, the line and the key. Point lists may live in a CSV file beside the YAML.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from dockctl.host.configuration.yaml_files import Section, load_yaml_mapping
 from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.fitting.textfiles import MAX_COORD_MM, precheck_yaml, read_point_csv
-from dockctl.host.planning._yaml import Section, load_yaml_mapping
 from dockctl.host.planning.pose import Pose
 
 FORMAT = "dockctl.measurement/1"

@@ -6,9 +6,9 @@ import csv
 import math
 from pathlib import Path
 
+from dockctl.host.configuration.yaml_files import MAX_FILE_BYTES
+from dockctl.host.configuration.yaml_files import precheck_yaml as _precheck
 from dockctl.host.errors import ConfigError
-from dockctl.host.planning._yaml import MAX_FILE_BYTES
-from dockctl.host.planning._yaml import precheck_yaml as _precheck
 
 MAX_COORD_MM = 1e6  # 1 km: anything larger is a unit mistake, not a measurement
 CSV_HEADER = ("name", "nominal_x_mm", "nominal_y_mm", "nominal_z_mm",
@@ -25,7 +25,7 @@ def _read_bounded(path: Path) -> bytes:
 
 def precheck_yaml(path: Path) -> None:
     """Refuse what would make the YAML parser slow or crash before it sees it (the project's
-    common check, :func:`dockctl.host.planning._yaml.precheck_yaml`)."""
+    common check, :func:`dockctl.host.configuration.yaml_files.precheck_yaml`)."""
     try:
         path.stat()
     except OSError:

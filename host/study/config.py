@@ -27,10 +27,10 @@ import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from dockctl.host.configuration.yaml_files import Section, load_yaml_mapping
 from dockctl.host.errors import ConfigError, InputError, ReachError
 from dockctl.host.optimise import AlgorithmName
 from dockctl.host.optimise.selection import parse_select
-from dockctl.host.planning._yaml import Section, load_yaml_mapping
 from dockctl.host.planning.kinematics import check_move_reachable
 from dockctl.host.planning.mechanism import load_mechanism
 from dockctl.host.planning.scenario import load_scenario

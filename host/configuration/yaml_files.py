@@ -1,4 +1,5 @@
-"""Strict YAML reading for planner configs: line numbers kept, duplicate and unknown keys refused.
+"""Strict YAML reading for every config file: source lines kept, duplicate and unknown keys
+refused.
 
 Every mapping comes back as a :class:`LineDict`, a ``dict`` that remembers the source line of
 each key, so that a typo can be reported as ``mechanism.yaml:12: unknown key 'max_jrek' in
