@@ -251,7 +251,8 @@ def run_jog(args) -> int:
         raise InputError(f"unknown jog axis {axis!r}: x, y, z (mm), yaw, pitch, roll (deg); "
                          "a single joint needs --unloaded")
     else:
-        limit = cfg.jog_max_mm if POSE_AXES[axis.lower()] < 3 else cfg.jog_max_deg
+        tol = cfg.tolerances
+        limit = tol.jog_max_mm if POSE_AXES[axis.lower()] < 3 else tol.jog_max_deg
         if abs(delta) > limit:  # before anything moves (homing included)
             raise InputError(f"jog {axis} {delta:g}: beyond the jog limit ±{limit:g} "
                              "(configs/machine.yaml tolerances)")
@@ -279,12 +280,12 @@ def _planner_settings(args, cfg) -> PlannerSettings:
     """The dock's planner settings, every value checked before anything starts."""
     return PlannerSettings(
         algorithm=parse_choice(args.algorithm, "algorithm", ALGORITHMS),
-        population=cfg.plan_population if args.population is None else
+        population=cfg.planning.population if args.population is None else
         parse_int(args.population, "population", 4, MAX_POPULATION),
-        iterations=cfg.plan_iterations if args.iterations is None else
+        iterations=cfg.planning.iterations if args.iterations is None else
         parse_int(args.iterations, "iterations", 1, MAX_ITERATIONS),
         seed=parse_int(args.seed, "seed", 0, 2**32 - 1),
-        t_max_s=cfg.plan_t_max_s if args.t_max_s is None else
+        t_max_s=cfg.planning.t_max_s if args.t_max_s is None else
         parse_float(args.t_max_s, "t-max-s", above=0.0, maximum=3600.0),
         select=args.select)
 
@@ -474,10 +475,11 @@ def execute_recording(args, rec) -> dict:
     if not MIN_REPLAY_RATE <= rate <= 1.0:
         raise InputError(f"--rate {rate:g}: an executed replay runs at {MIN_REPLAY_RATE:g}..1 "
                          "of the recorded speed")
-    slots = sum(t[-1] for t, _ in segments) / rate / cfg.stream_period_s
+    period_s = cfg.stream.period_s
+    slots = sum(t[-1] for t, _ in segments) / rate / period_s
     if slots > MAX_REPLAY_SLOTS:
         raise InputError(f"--rate {rate:g}: the replay would stream {slots:.3g} slots, more than "
-                         f"{MAX_REPLAY_SLOTS:.0f} ({MAX_REPLAY_SLOTS * cfg.stream_period_s / 3600:g} h)")
+                         f"{MAX_REPLAY_SLOTS:.0f} ({MAX_REPLAY_SLOTS * period_s / 3600:g} h)")
     bus = bus_from_args(args)
     new = _open_recording(args, "replay", cfg, mech, {"bus": bus.describe(),
                                                       "source": str(rec.path), "rate": rate})
@@ -490,14 +492,14 @@ def execute_recording(args, rec) -> dict:
             for i, (t, p) in enumerate(segments):
                 current = np.asarray(s.axes.positions())
                 d = np.abs(current - p[0])
-                tol = np.array([cfg.plan_start_tolerance_deg if j.unit == "deg" else
-                                cfg.plan_start_tolerance_mm for j in JOINTS])
+                tol = np.array([cfg.tolerances.plan_start_deg if j.unit == "deg" else
+                                cfg.tolerances.plan_start_mm for j in JOINTS])
                 if (d > tol).any():
                     j = int(np.argmax(d - tol))
                     raise InputError(f"segment {i + 1} starts with {JOINT_NAMES[j]} at "
                                      f"{p[0][j]:.3f}, machine stands at {current[j]:.3f} "
                                      f"(tolerance {tol[j]})")
-                setpoints = resample_profile(t / rate, p, cfg.stream_period_s)
+                setpoints = resample_profile(t / rate, p, cfg.stream.period_s)
                 setpoints[0] = current
                 new.event(EventKind.MOTION, f"segment replay {i + 1}")
                 result = run_stream(s, setpoints, None, "replay")

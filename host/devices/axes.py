@@ -15,8 +15,8 @@ from importlib import resources
 import canopen
 from dockctl.host.devices.configure import SdoAccess, Setting, apply
 from dockctl.host.devices.drive import Feedback, RemoteDrive
+from dockctl.host.devices.settings import AxesSettings, HomingSpec
 from dockctl.host.errors import BusError, MotionAborted
-from dockctl.host.executor.config import HomingSpec, MachineConfig
 from dockctl.host.transport.clock import wall_time_s
 from dockctl.protocol import objects as od
 from dockctl.protocol.cia402 import (
@@ -36,12 +36,7 @@ from dockctl.protocol.emcy import EmcyCode, HomingFailure, describe_emcy
 from dockctl.protocol.errors import DecodeError
 from dockctl.protocol.frames import Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState
 from dockctl.protocol.joints import JOINTS
-from dockctl.protocol.timing import (
-    DEFAULT_BUFFER_SIZE,
-    DEFAULT_SYNC_CYCLE_US,
-    InterpolationPeriod,
-    slots_for,
-)
+from dockctl.protocol.timing import DEFAULT_SYNC_CYCLE_US, InterpolationPeriod
 
 logger = logging.getLogger(__name__)
 
@@ -62,29 +57,25 @@ class Axes:
 
     Args:
         link: the CAN link (a canopen Network).
-        cfg: machine configuration.
+        settings: the drives' settings (node ids, strokes, homing, heartbeats, timeouts).
         on_emcy: receive-thread callback for every EMCY.
         on_feedback: receive-thread callback for every feedback frame.
-        strokes: half-stroke of J1..J8, mm/deg (the mechanism's; written to 0x607D).
     """
 
     def __init__(
         self,
         link: canopen.Network,
-        cfg: MachineConfig,
+        settings: AxesSettings,
         on_emcy: Callable[[RemoteDrive, Emcy], None] | None = None,
         on_feedback: Callable[[RemoteDrive, Feedback], None] | None = None,
-        strokes: Sequence[float] = (),
     ) -> None:
         self.link = link
-        self.cfg = cfg
-        if len(strokes) != len(JOINTS):
+        self.settings = settings
+        if len(settings.strokes_mm_deg) != len(JOINTS):
             raise ValueError("Axes needs the half-stroke of every joint (0x607D)")
-        #: half-stroke of each joint (mm/deg): 0x607D = ±stroke around the zero pose
-        self.strokes = tuple(float(s) for s in strokes)
         self.drives: list[RemoteDrive] = []
         self.nodes: list[canopen.RemoteNode] = []
-        for j, node_id in enumerate(cfg.node_ids):
+        for j, node_id in enumerate(settings.node_ids):
             self.drives.append(RemoteDrive(link, JOINTS[j].name, node_id, JOINTS[j].scaling,
                                            on_emcy=on_emcy, on_feedback=on_feedback))
         self._hb_stop = threading.Event()
@@ -98,7 +89,7 @@ class Axes:
         if self._hb_thread is not None:
             return
         frame = Heartbeat(HOST_NODE_ID, NmtState.OPERATIONAL).encode()
-        period = self.cfg.host_heartbeat_period_s
+        period = self.settings.host_heartbeat_period_s
 
         def run() -> None:
             while not self._hb_stop.wait(period):
@@ -125,7 +116,7 @@ class Axes:
         Raises:
             BusError: naming the drives not heard.
         """
-        timeout_s = self.cfg.connect_timeout_s if timeout_s is None else timeout_s
+        timeout_s = self.settings.connect_timeout_s if timeout_s is None else timeout_s
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             missing = [d for d in self.drives if d.heartbeat_frame_s is None]
@@ -189,7 +180,7 @@ class Axes:
         """
         started = time.monotonic()
         self.wait_heartbeats()
-        time.sleep(max(0.0, MASTER_LISTEN_PERIODS * self.cfg.host_heartbeat_period_s
+        time.sleep(max(0.0, MASTER_LISTEN_PERIODS * self.settings.host_heartbeat_period_s
                        - (time.monotonic() - started)))
         foreign = self.link.foreign_master
         if foreign is not None:
@@ -208,12 +199,12 @@ class Axes:
                 raise BusError(f"{d.joint} (node {d.node_id}) is not a KYCT CiA 402 drive "
                                f"(vendor 0x{vendor:08X}, device type 0x{device_type:08X})")
 
-    def settings(self, j: int) -> list[Setting]:
+    def drive_settings(self, j: int) -> list[Setting]:
         """What joint ``j``'s drive must hold before it is enabled (docs/protocol.md §12)."""
-        joint, d, cfg = JOINTS[j], self.drives[j], self.cfg
+        joint, d, st = JOINTS[j], self.drives[j], self.settings
         ident = joint.identity
-        period = InterpolationPeriod.from_period_us(cfg.stream_period_us)
-        stroke = d.scaling.to_counts(self.strokes[j])
+        period = InterpolationPeriod.from_period_us(st.stream_period_us)
+        stroke = d.scaling.to_counts(st.strokes_mm_deg[j])
         out = [
             Setting(od.IDENTITY, od.IDENTITY_VENDOR_ID, ident.vendor_id, "vendor id", True),
             Setting(od.IDENTITY, od.IDENTITY_PRODUCT_CODE, ident.product_code, "product code",
@@ -231,23 +222,23 @@ class Axes:
             # stop; the host itself releases the joints without hold_after_stop once it has
             # seen them stand still. A drive that lost its host keeps holding.
             Setting(od.QUICK_STOP_OPTION_CODE, 0, 6, "quick stop option code"),
-            Setting(od.PRODUCER_HEARTBEAT_TIME, 0, round(cfg.drive_heartbeat_period_s * 1000),
+            Setting(od.PRODUCER_HEARTBEAT_TIME, 0, round(st.drive_heartbeat_period_s * 1000),
                     "producer heartbeat time"),
             Setting(od.CONSUMER_HEARTBEAT_TIME, 1,
-                    HOST_NODE_ID << 16 | round(cfg.host_heartbeat_timeout_s * 1000),
+                    HOST_NODE_ID << 16 | round(st.host_heartbeat_timeout_s * 1000),
                     "consumer heartbeat time (host)"),
             Setting(od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS, period.units,
                     "interpolation period units"),
             Setting(od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX, period.index,
                     "interpolation period index"),
-            Setting(od.FOLLOWING_ERROR_WINDOW, 0, d.scaling.to_counts(cfg.following_error[j]),
-                    "following error window"),
+            Setting(od.FOLLOWING_ERROR_WINDOW, 0,
+                    d.scaling.to_counts(st.following_error_mm_deg[j]), "following error window"),
             # docs/protocol.md §9, host rule 1: buffer >= lookahead + margin, TPDO1 each
             # period, SYNC cycle.
             Setting(od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_ACTUAL_SIZE,
-                    self.buffer_slots, "interpolation buffer size"),
+                    st.buffer_slots, "interpolation buffer size"),
             Setting(od.TPDO_COMM_BASE, od.PDO_COMM_EVENT_TIMER,
-                    max(1, round(cfg.stream_period_s * 1000)), "TPDO1 event timer"),
+                    max(1, round(st.stream_period_s * 1000)), "TPDO1 event timer"),
             Setting(od.COMMUNICATION_CYCLE_PERIOD, 0, DEFAULT_SYNC_CYCLE_US, "SYNC cycle"),
         ]
         return out
@@ -260,7 +251,7 @@ class Axes:
         """
         for j, (d, node) in enumerate(zip(self.drives, self.nodes, strict=True)):
             access = SdoAccess(JOINTS[j], node, d.node_id, SDO_TIMEOUT_S)
-            written = apply(access, self.settings(j))
+            written = apply(access, self.drive_settings(j))
             logger.debug("%s configured: %s", d.joint, ", ".join(written) or "as it was")
 
     def nmt(self, command: NmtCommandSpecifier) -> None:
@@ -271,7 +262,7 @@ class Axes:
         """NMT start all; wait until every heartbeat says OPERATIONAL."""
         self.nmt(NmtCommandSpecifier.START)
         for d in self.drives:
-            d.wait_for(lambda x: x.nmt_state is NmtState.OPERATIONAL, self.cfg.state_timeout_s,
+            d.wait_for(lambda x: x.nmt_state is NmtState.OPERATIONAL, self.settings.state_timeout_s,
                        "OPERATIONAL heartbeat")
 
     # ---- CiA 402 ------------------------------------------------------------------------------
@@ -280,7 +271,7 @@ class Axes:
         for d in drives:
             d.send_control(command.value, mode)
         for d in drives:
-            d.wait_for(lambda x: x.state is want, self.cfg.state_timeout_s, want.value)
+            d.wait_for(lambda x: x.state is want, self.settings.state_timeout_s, want.value)
 
     def enable(self, mode: OpMode) -> None:
         """Bring all drives to OPERATION ENABLED in ``mode`` (CiA 402 transitions 15, 2, 3, 4).
@@ -294,10 +285,10 @@ class Axes:
                 d.send_control(Command.FAULT_RESET.value, mode)  # transition 15 (rising edge)
         for d in self.drives:
             d.wait_for(lambda x: x.state is not None and x.state is not State.FAULT,
-                       self.cfg.state_timeout_s, "fault reset")
+                       self.settings.state_timeout_s, "fault reset")
         stopped = [d for d in self.drives if d.state is State.QUICK_STOP_ACTIVE]
         held = [d for j, d in enumerate(self.drives)
-                if d in stopped and self.cfg.hold_after_stop[j]]
+                if d in stopped and self.settings.hold_after_stop[j]]
         if held:  # a lift holding the segment: straight back to enabled (16), never released
             self._all(Command.ENABLE_OPERATION, mode, State.OPERATION_ENABLED, held)
         released = [d for d in stopped if d not in held]
@@ -318,18 +309,17 @@ class Axes:
         for d in drives:
             d.send_control(Command.ENABLE_OPERATION.value, mode)
         for d in drives:
-            d.wait_for(lambda x: x.op_mode is mode, self.cfg.state_timeout_s,
+            d.wait_for(lambda x: x.op_mode is mode, self.settings.state_timeout_s,
                        f"mode {mode.name}")
 
     def alive(self, d: RemoteDrive) -> bool:
         """Whether the drive's heartbeat is fresh in bus time (a lost drive gets no SDO)."""
-        return self.link.clock.age_s(d.heartbeat_frame_s) <= self.cfg.heartbeat_timeout_s
+        return self.link.clock.age_s(d.heartbeat_frame_s) <= self.settings.heartbeat_timeout_s
 
     @property
     def buffer_slots(self) -> int:
         """The interpolation buffer size written to every drive (0x60C4:02)."""
-        return max(DEFAULT_BUFFER_SIZE, 2 * slots_for(self.cfg.lookahead_s,
-                                                      self.cfg.stream_period_us))
+        return self.settings.buffer_slots
 
     def buffered_setpoints(self) -> list[int]:
         """Setpoints each drive holds in its ip buffer (0x60C4:04, by SDO), J1..J8."""
@@ -399,11 +389,11 @@ class Axes:
         try:
             node.sdo[od.HOMING_METHOD].raw = spec.method.value
             node.sdo[od.HOMING_SPEEDS][od.HOMING_SPEED_SEARCH_SWITCH].raw = \
-                s.velocity_to_counts(spec.search_speed)
+                s.velocity_to_counts(spec.search_speed_mm_deg_s)
             node.sdo[od.HOMING_SPEEDS][od.HOMING_SPEED_SEARCH_ZERO].raw = \
-                s.velocity_to_counts(spec.latch_speed)
-            node.sdo[od.HOMING_ACCELERATION].raw = s.velocity_to_counts(spec.acceleration)
-            node.sdo[od.HOME_OFFSET].raw = s.to_counts(spec.offset)
+                s.velocity_to_counts(spec.latch_speed_mm_deg_s)
+            node.sdo[od.HOMING_ACCELERATION].raw = s.velocity_to_counts(spec.acceleration_mm_deg_s2)
+            node.sdo[od.HOME_OFFSET].raw = s.to_counts(spec.offset_mm_deg)
         except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
             raise _sdo_error(d, "homing parameters", err) from err
 
@@ -416,13 +406,13 @@ class Axes:
         """
         drives = [self.drives[j] for j in joints]
         for j in joints:
-            self.write_homing(j, self.cfg.homing[j])
+            self.write_homing(j, self.settings.homing[j])
         self.set_mode(OpMode.HOMING, drives)
         started_s = wall_time_s()
         for d in drives:
             d.send_control(Command.ENABLE_OPERATION.value | CW_NEW_SETPOINT, OpMode.HOMING)
         self._wait_homing_started(drives, started_s, check)
-        timeout = max(self.cfg.homing[j].timeout_s for j in joints)
+        timeout = max(self.settings.homing[j].timeout_s for j in joints)
         deadline = time.monotonic() + timeout
         done: set[str] = set()
         try:
@@ -465,7 +455,7 @@ class Axes:
             if fb is None or fb.frame_s <= started_s:
                 return False
             return not fb.statusword & SW_HOMING_ATTAINED or bool(fb.statusword & SW_HOMING_ERROR)
-        deadline = time.monotonic() + self.cfg.state_timeout_s
+        deadline = time.monotonic() + self.settings.state_timeout_s
         while True:
             if check is not None:
                 check()
@@ -476,7 +466,7 @@ class Axes:
                 d = waiting[0]
                 raise MotionAborted(f"homing {d.joint} failed: {d.joint} (node {d.node_id}): no "
                                     f"homing start acknowledged within "
-                                    f"{self.cfg.state_timeout_s:g} s")
+                                    f"{self.settings.state_timeout_s:g} s")
             time.sleep(0.005)
 
     @staticmethod
@@ -512,11 +502,12 @@ class Axes:
                            OpMode.PROFILE_POSITION)
         for d in drives:
             d.wait_for(lambda x: bool((x.statusword or 0) & SW_SETPOINT_ACKNOWLEDGE)
-                       or x.state is State.FAULT, self.cfg.state_timeout_s, "set-point acknowledge")
+                       or x.state is State.FAULT, self.settings.state_timeout_s,
+                       "set-point acknowledge")
         for d in drives:
             d.send_control(Command.ENABLE_OPERATION.value, OpMode.PROFILE_POSITION)
         deadline = time.monotonic() + timeout_s
-        time.sleep(2 * self.cfg.stream_period_s)
+        time.sleep(2 * self.settings.stream_period_s)
         while True:
             if check is not None:
                 check()  # monitors (heartbeat loss, trips) and /scene while moving

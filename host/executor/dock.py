@@ -159,7 +159,7 @@ def plan_move(session: Session, start: Pose, goal: Pose, settings: PlannerSettin
                                     settings.population, settings.iterations, settings.seed,
                                     PlannerOptions(t_max_s=settings.t_max_s), progress=tick)
     point = result.selected if select == "average" else result.min_time
-    doc = plan_document(result, session.cfg.stream_period_s, 0)
+    doc = plan_document(result, session.cfg.stream.period_s, 0)
     doc["segment"] = what
     doc["selected_for_execution"] = select
     doc.update(extra or {})
@@ -169,15 +169,14 @@ def plan_move(session: Session, start: Pose, goal: Pose, settings: PlannerSettin
 
 def _given_plan(session: Session, current: Pose, loaded) -> tuple[np.ndarray, float]:
     """A plan from ``dockctl plan``: its start must be where the machine stands."""
-    cfg = session.cfg
+    tol = session.cfg.tolerances
     start = loaded.document["start_pose"]
     start_pose = Pose.from_sequence([start[k] for k in POSE_KEYS])
     d = np.abs(current.as_array() - start_pose.as_array())
-    if np.max(d[:3]) > cfg.plan_start_tolerance_mm or np.max(d[3:]) > cfg.plan_start_tolerance_deg:
+    if np.max(d[:3]) > tol.plan_start_mm or np.max(d[3:]) > tol.plan_start_deg:
         raise InputError(f"plan starts at {start_pose}, machine stands at {current} "
-                         f"(tolerance {cfg.plan_start_tolerance_mm} mm, "
-                         f"{cfg.plan_start_tolerance_deg} deg)")
-    setpoints = resample_profile(loaded.times_s, loaded.joints, cfg.stream_period_s)
+                         f"(tolerance {tol.plan_start_mm} mm, {tol.plan_start_deg} deg)")
+    setpoints = resample_profile(loaded.times_s, loaded.joints, session.cfg.stream.period_s)
     session.recorder.plan(dict(loaded.document, segment="dock"))
     return setpoints, loaded.duration_s
 
@@ -200,7 +199,7 @@ def dock(session: Session, request: DockRequest, say: Say = print,
                             "approach", say, bar)
         rec.event(EventKind.MOTION, "segment approach")
         with bar("approach", 1.0) as tick:
-            run_stream(session, sample_trajectory(traj, cfg.stream_period_s), request.start,
+            run_stream(session, sample_trajectory(traj, cfg.stream.period_s), request.start,
                        "approach", progress=tick)
         current, _ = measured_pose(session)
     if request.plan is not None:
@@ -210,7 +209,7 @@ def dock(session: Session, request: DockRequest, say: Say = print,
     else:
         traj, planned = plan_move(session, current, request.goal, request.planner,
                                   request.planner.select, "dock", say, bar)
-        setpoints = sample_trajectory(traj, cfg.stream_period_s)
+        setpoints = sample_trajectory(traj, cfg.stream.period_s)
     setpoints[0] = session.axes.positions()  # the drives' own position, within quantisation
     rec.event(EventKind.MOTION, "segment dock")
     say(f"docking: {planned:.2f} s planned")

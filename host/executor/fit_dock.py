@@ -163,7 +163,7 @@ def _stand_where_measured(session: Session, current: Pose, fit: FitResult,
     traj, _ = plan_move(session, current, fit.current_pose, planner, "fastest", "approach",
                         say, bar, extra={"fit": fit.to_json()})
     session.recorder.event(EventKind.MOTION, "segment approach")
-    run_stream(session, sample_trajectory(traj, session.cfg.stream_period_s), fit.current_pose,
+    run_stream(session, sample_trajectory(traj, session.cfg.stream.period_s), fit.current_pose,
                "approach")
     return measured_pose(session)[0]
 
@@ -196,7 +196,7 @@ def dock_from_fit(session: Session, request: FitDockRequest, say: Say = print,
         traj, planned = plan_move(session, current, poses.standoff_pose, request.planner,
                                   request.planner.select, "dock", say, bar,
                                   extra={"fit": fit.to_json()})
-        setpoints = sample_trajectory(traj, cfg.stream_period_s)
+        setpoints = sample_trajectory(traj, cfg.stream.period_s)
         setpoints[0] = session.axes.positions()
         rec.event(EventKind.MOTION, "segment dock")
         say(f"docking to the standoff pose: {planned:.2f} s planned")

@@ -59,7 +59,7 @@ class MonitorLimits:
     """Thresholds of the monitors (configs/machine.yaml ``monitors``).
 
     Attributes:
-        following_error: per joint, mm/deg.
+        following_error_mm_deg: per joint, mm/deg.
         rigid_tolerance_mm: allowed change of the support-point distance.
         heartbeat_timeout_s: a drive heartbeat older than this (bus time) is a loss.
         feedback_timeout_s: during a stream, a drive's TPDO1 older than this is a loss.
@@ -67,7 +67,7 @@ class MonitorLimits:
         stream_margin_min_s: the drives holding less than this is the host falling behind.
     """
 
-    following_error: tuple[float, ...]
+    following_error_mm_deg: tuple[float, ...]
     rigid_tolerance_mm: float
     heartbeat_timeout_s: float
     feedback_timeout_s: float
@@ -106,7 +106,7 @@ class FeedbackMonitor:
         self.mech = mech
         self.safety = safety
         self.recorder = recorder if recorder is not None else NullRecorder()
-        self.window = np.asarray(limits.following_error)
+        self.window = np.asarray(limits.following_error_mm_deg)
         self._lock = threading.Lock()
         self._ctx: StreamContext | None = None
         self._pending: dict[int, list] = {}

@@ -45,9 +45,9 @@ def park_joints(session: Session) -> np.ndarray:
     Raises:
         ReachError: the park pose needs a joint beyond its stroke (named).
     """
-    if session.cfg.park_pose is None:
+    if session.cfg.homing.park_pose is None:
         return np.zeros(8)
-    pose = np.asarray(session.cfg.park_pose, dtype=float)[None, :]
+    pose = np.asarray(session.cfg.homing.park_pose, dtype=float)[None, :]
     check_reachable(session.mech, pose, "park pose")
     return inverse(session.mech, pose)[0]
 
@@ -99,7 +99,7 @@ def home(session: Session, joints: Sequence[int] | None = None,
     scene = _SceneEvery(session)
     with motion_guard(session, "homing"):
         session.machine.to(MachineState.MOVING, "homing")
-        for group in cfg.homing_sequence:
+        for group in cfg.homing.sequence:
             group = tuple(j for j in group if j in wanted)
             if not group:
                 continue
@@ -113,7 +113,8 @@ def home(session: Session, joints: Sequence[int] | None = None,
         targets = {j: float(park[j]) for j in sorted(wanted)}
         velocity = {j: 0.5 * session.mech.joints[j].limit(1) for j in targets}
         if progress is not None:
-            progress("moving to zero" if cfg.park_pose is None else "moving to the park pose")
+            progress("moving to zero" if cfg.homing.park_pose is None
+                     else "moving to the park pose")
         session.axes.profile_move(targets, velocity, abort, ZERO_MOVE_TIMEOUT_S,
                                   check=lambda: _check_monitors(session, scene))
         lost = [d for j, d in enumerate(session.axes.drives) if j in wanted and not d.homed]
@@ -165,7 +166,7 @@ def pose_line_profile(session: Session, start: Pose, goal: Pose,
     Raises:
         ReachError: a pose on the line needs a joint beyond its stroke (named).
     """
-    mech, period = session.mech, session.cfg.stream_period_s
+    mech, period = session.mech, session.cfg.stream.period_s
     p0, p1 = start.as_array(), goal.as_array()
     s_fine = np.linspace(0.0, 1.0, 201)
     path = p0 + s_fine[:, None] * (p1 - p0)
@@ -202,8 +203,8 @@ def jog_pose(session: Session, axis: str, delta: float) -> StreamResult:
     if axis not in POSE_AXES:
         raise InputError(f"unknown jog axis {axis!r}: x, y, z (mm) or yaw, pitch, roll (deg), "
                          "or J1..J8 with --unloaded")
-    cfg = session.cfg
-    limit = cfg.jog_max_mm if POSE_AXES[axis] < 3 else cfg.jog_max_deg
+    tol = session.cfg.tolerances
+    limit = tol.jog_max_mm if POSE_AXES[axis] < 3 else tol.jog_max_deg
     if not math.isfinite(delta) or abs(delta) > limit:
         raise InputError(f"jog {axis} {delta}: beyond the jog limit ±{limit}")
     session.machine.require(MachineState.HOMED, action="jog (home first)")
@@ -285,7 +286,7 @@ def check_final_pose(session: Session, goal: Pose) -> tuple[Pose, np.ndarray]:
     """
     pose, _ = measured_pose(session)
     err = pose.as_array() - goal.as_array()
-    tol_mm, tol_deg = session.cfg.final_pose_tolerance_mm, session.cfg.final_pose_tolerance_deg
+    tol_mm, tol_deg = session.cfg.tolerances.final_pose_mm, session.cfg.tolerances.final_pose_deg
     if np.max(np.abs(err[:3])) > tol_mm or np.max(np.abs(err[3:])) > tol_deg:
         raise MotionAborted(f"final pose {pose} misses goal {goal} (error "
                             f"{np.array2string(err, precision=4)}; tolerance {tol_mm} mm, "

@@ -38,12 +38,12 @@ STANDSTILL_TIMEOUT_S = 5.0  # quick stop from 20 mm/s at the quick-stop decelera
 def monitor_limits(cfg: MachineConfig) -> MonitorLimits:
     """The monitors' thresholds from the machine configuration."""
     return MonitorLimits(
-        following_error=tuple(cfg.following_error),
-        rigid_tolerance_mm=cfg.rigid_tolerance_mm,
+        following_error_mm_deg=tuple(cfg.monitors.following_error_mm_deg),
+        rigid_tolerance_mm=cfg.monitors.rigid_tolerance_mm,
         heartbeat_timeout_s=cfg.heartbeat_timeout_s,
-        feedback_timeout_s=cfg.feedback_timeout_s,
-        receive_backlog_limit_s=cfg.receive_backlog_limit_s,
-        stream_margin_min_s=cfg.stream_margin_min_s,
+        feedback_timeout_s=cfg.monitors.feedback_timeout_s,
+        receive_backlog_limit_s=cfg.monitors.receive_backlog_limit_s,
+        stream_margin_min_s=cfg.monitors.stream_margin_min_s,
     )
 
 
@@ -84,9 +84,9 @@ class Session:
         self.safety = Safety(self.link, self.machine, self.recorder)
         self.limits = monitor_limits(cfg)
         self.monitor = FeedbackMonitor(self.limits, mech, self.safety, self.recorder)
-        self.axes = Axes(self.link, cfg, on_emcy=self.monitor.on_emcy,
-                         on_feedback=self.monitor.on_feedback,
-                         strokes=[j.limit(0) for j in mech.joints])
+        settings = cfg.axes_settings([j.limit(0) for j in mech.joints])
+        self.axes = Axes(self.link, settings, on_emcy=self.monitor.on_emcy,
+                         on_feedback=self.monitor.on_feedback)
         self.monitor.previous_master_until_s = self._previous_master_until_s
         self.watchdog = Watchdog(self.link.clock, self.axes.drives, self.limits, self.safety)
         self.estop_latency_s: float | None = None
@@ -96,7 +96,7 @@ class Session:
         """Frame time until which a drive's "host heartbeat lost" is the previous command's
         (None before this host's heartbeat starts)."""
         started = self.axes.host_heartbeat_started_s
-        return None if started is None else started + self.cfg.host_heartbeat_timeout_s
+        return None if started is None else started + self.cfg.timeouts.host_heartbeat_timeout_s
 
     # ---- recording taps ---------------------------------------------------------------------
     def _record_frame(self, msg: can.Message, direction: str) -> None:
@@ -148,7 +148,7 @@ class Session:
                     if d.state not in (State.OPERATION_ENABLED, State.SWITCHED_ON,
                                        State.READY_TO_SWITCH_ON):
                         continue
-                    hold = self.cfg.hold_after_stop[j] and d.state is State.OPERATION_ENABLED
+                    hold = self.cfg.stop.hold_after_stop[j] and d.state is State.OPERATION_ENABLED
                     command = Command.QUICK_STOP if hold else Command.DISABLE_VOLTAGE
                     try:
                         d.send_control(command.value, d.op_mode or OpMode.NO_MODE)
@@ -192,7 +192,7 @@ class Session:
         released: list[str] = []
         if self.axes.nodes:
             moving = self.axes.wait_still(STANDSTILL_TIMEOUT_S, self.watchdog)
-            released = self.axes.disable(hold=self.cfg.hold_after_stop)
+            released = self.axes.disable(hold=self.cfg.stop.hold_after_stop)
         if moving:
             self.recorder.event(EventKind.WARNING,
                                 f"not verified still: {', '.join(moving)}")
@@ -202,7 +202,7 @@ class Session:
             reason = "all drives stopped (on an e-stop already on the bus)"
         else:
             reason = "all drives stopped"
-        held = [d.joint for j, d in enumerate(self.axes.drives) if self.cfg.hold_after_stop[j]]
+        held = [d.joint for j, d in enumerate(self.axes.drives) if self.cfg.stop.hold_after_stop[j]]
         self.recorder.event(EventKind.ESTOP, reason,
                             latency_ms=None if missing or earlier else latency * 1000.0,
                             disabled=released, holding=held)
@@ -212,7 +212,7 @@ class Session:
         """(joints that never reported, whether the stop was on an earlier e-stop, latency s)."""
         drives = self.axes.drives
         clock = self.link.clock
-        timeout = self.cfg.estop_timeout_s
+        timeout = self.cfg.timeouts.estop_s
 
         def acked(d) -> bool:
             if d.estop_ack_s is not None:
@@ -222,7 +222,7 @@ class Session:
             return d.state is not State.OPERATION_ENABLED and \
                 d.nmt_state is NmtState.PRE_OPERATIONAL and (d.heartbeat_frame_s or 0.0) > sent_s
 
-        host_deadline = time.monotonic() + timeout + self.cfg.receive_backlog_limit_s
+        host_deadline = time.monotonic() + timeout + self.cfg.monitors.receive_backlog_limit_s
         while time.monotonic() < host_deadline:
             # a drive that is lost (no heartbeat) cannot report: do not wait for it
             if all(acked(d) or not self.axes.alive(d) for d in drives):
@@ -250,7 +250,7 @@ class Session:
             if d.state is State.FAULT:
                 d.send_control(0, OpMode.NO_MODE)
                 d.send_control(Command.FAULT_RESET.value, OpMode.NO_MODE)
-            elif d.state is State.QUICK_STOP_ACTIVE and self.cfg.hold_after_stop[j]:
+            elif d.state is State.QUICK_STOP_ACTIVE and self.cfg.stop.hold_after_stop[j]:
                 d.send_control(Command.ENABLE_OPERATION.value, d.op_mode or OpMode.NO_MODE)
             else:
                 d.send_control(Command.DISABLE_VOLTAGE.value, OpMode.NO_MODE)

@@ -96,14 +96,14 @@ class Stream:
                  stall: Callable[[float], None] | None = None) -> None:
         self.axes, self.mech, self.safety = axes, mech, safety
         self.monitor, self.watchdog, self.recorder = monitor, watchdog, recorder
-        self.cfg = cfg = axes.cfg
+        self.settings = settings = axes.settings
         self.sp = _checked_profile(setpoints, np.asarray(axes.positions()),
-                                   np.asarray(cfg.following_error))
+                                   np.asarray(settings.following_error_mm_deg))
         self.goal_pose = goal_pose
         self.progress = progress or (lambda fraction: None)
         self.stall = stall
-        lookahead = slots_for(cfg.lookahead_s, cfg.stream_period_us)
-        self.timing = StreamTiming(cfg.stream_period_s, len(self.sp),
+        lookahead = slots_for(settings.lookahead_s, settings.stream_period_us)
+        self.timing = StreamTiming(settings.stream_period_s, len(self.sp),
                                    min(lookahead, len(self.sp) - 1) or 1, axes.buffer_slots)
         self.clock = StreamClock(self.timing, len(axes.drives))
         self.sent = SendCounter()
@@ -144,7 +144,7 @@ class Stream:
         drive) then delays the start instead of underrunning slot 0 or 1; a drive that does
         not hold them within the state timeout trips before anything moves."""
         want = self.timing.prefill_slots
-        deadline = time.monotonic() + self.cfg.state_timeout_s
+        deadline = time.monotonic() + self.settings.state_timeout_s
         while True:
             held = self.axes.buffered_setpoints()
             short = [(d.joint, n) for d, n in zip(self.axes.drives, held, strict=True)
@@ -154,7 +154,7 @@ class Stream:
             if time.monotonic() > deadline:
                 joint, n = short[0]
                 self.safety.trip(f"{joint} holds {n} of the {want} prefilled setpoints after "
-                                 f"{self.cfg.state_timeout_s:g} s: not starting", joint=joint)
+                                 f"{self.settings.state_timeout_s:g} s: not starting", joint=joint)
                 break
             time.sleep(0.02)
         self._abort_if_tripped()
@@ -165,7 +165,7 @@ class Stream:
             d.send_control(Command.ENABLE_OPERATION.value | 0x10, OpMode.INTERPOLATED_POSITION)
         for d in self.axes.drives:
             d.wait_for(lambda x: bool((x.statusword or 0) & SW_IP_MODE_ACTIVE)
-                       or self.safety.tripped is not None, self.cfg.state_timeout_s,
+                       or self.safety.tripped is not None, self.settings.state_timeout_s,
                        "ip mode active")
         self._abort_if_tripped()
 

@@ -81,7 +81,7 @@ def test_passive_status_sends_nothing_and_reads_the_pdos(homed):
     link = CanLink(_raw_bus(session))
     sent = []
     link.add_tap(lambda msg, d: sent.append(msg) if d == "tx" else None)
-    axes = Axes(link, session.cfg, strokes=[j.limit(0) for j in session.mech.joints])
+    axes = Axes(link, session.axes.settings)
     try:
         report = status_report(axes, session.mech)
     finally:

@@ -91,7 +91,7 @@ def test_long_host_stall_is_a_margin_estop_not_a_jump(homed):
     and stops with that reason before the drives would underrun (EMCY 0xFF01)."""
     session, rec, path = homed
     goal, sp = _line(session, [8.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    lookahead_s = session.cfg.lookahead_s
+    lookahead_s = session.cfg.stream.lookahead_s
 
     def stall(motion_t):
         if 0.6 < motion_t < 0.7:
@@ -237,7 +237,7 @@ def test_homing_parks_at_the_configured_pose(tmp_path, mech):
 
     park = [479.0, 143.5, 1216.0, 0.0, 0.05, 0.5]
     cfg = _machine_with_park(tmp_path, park)
-    assert cfg.park_pose == tuple(park)
+    assert cfg.homing.park_pose == tuple(park)
     session, rec = open_session(tmp_path, mech, cfg)
     try:
         session.connect()

@@ -415,7 +415,7 @@ def joints_now(port: int, window_s: float = 0.3) -> np.ndarray:
 def _stream_period_s() -> float:
     from dockctl.host.executor.config import load_machine_config
 
-    return load_machine_config().stream_period_s
+    return load_machine_config().stream.period_s
 
 
 PERIOD_S = _stream_period_s()  # configs/machine.yaml stream.period_s
