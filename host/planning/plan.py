@@ -282,6 +282,61 @@ def plan(
         InputError: a bad budget, seed, weights or algorithm name.
         PlanningError: no feasible trajectory was found.
     """
+    weights = tuple(float(w) for w in weights)
+    rule, algo = _rule_and_algorithm(select, algorithm, population, iterations, seed,
+                                     archive_size, weights)
+    evaluator = Evaluator(mechanism, start_pose, goal_pose, options)
+    bound = _move_bound(evaluator)
+    seeds, seed_evals = _seeds(evaluator, bound, population, seed, seeding)
+    result: OptimiseResult = run(TrajectoryProblem(evaluator), algo, iterations, seed, seeds,
+                                 progress)
+    if len(result.F) == 0:
+        raise PlanningError(f"{algorithm} found no feasible trajectory in {iterations} iterations "
+                            f"of {population}; raise --iterations or --population")
+    lazy = LazyVerifier(evaluator, result.X, result.F)
+    names = ("fastest", "smoothest", "easiest") if verify_extremes else ("fastest",)
+    (index, selected), extremes = _settle_all(lazy, rule, names, weights)
+    fastest = extremes["fastest"]
+    return PlanResult(
+        start_pose=start_pose, goal_pose=goal_pose, mechanism=mechanism,
+        algorithm=result.algorithm, seed=seed, population=population, iterations=iterations,
+        options=evaluator.options, weights=weights, start_joints=evaluator.start_joints.copy(),
+        goal_joints=evaluator.goal_joints.copy(), selected=selected, selected_index=index,
+        min_time=lazy.points[fastest], pareto_X=result.X, pareto_F=result.F, bound=bound,
+        n_eval=result.n_eval + seed_evals, optimise_wall_s=result.wall_s, seeding=seeding,
+        select=select, archive_size=archive_size, min_time_index=fastest,
+        verified=dict(lazy.points), extremes=extremes,
+    )
+
+
+def _seeds(evaluator: Evaluator, bound, population: int, seed: int,
+           seeding: bool) -> tuple[np.ndarray, int]:
+    """The seeded part of the initial population and the evaluations it cost."""
+    if not seeding:
+        return np.empty((0, evaluator.n_var)), 0
+    seed_rng = np.random.default_rng([seed, 1])
+    return seed_population(evaluator, int(population * SEED_FRACTION), seed_rng, bound)
+
+
+def _rule_and_algorithm(select: str, algorithm: str, population: int, iterations: int,
+                        seed: int, archive_size: int, weights: tuple[float, ...]):
+    """The selection rule and the optimiser, after checking every setting.
+
+    Raises:
+        InputError: a bad budget, seed, archive size, weights, rule or algorithm name.
+    """
+    _check_budget(population, iterations, seed, archive_size)
+    try:
+        rule = parse_select(select)
+        algo = make_algorithm(algorithm, population, archive_size)
+        normalised_scores(np.zeros((1, 3)), weights)
+    except ValueError as err:
+        raise InputError(str(err)) from err
+    return rule, algo
+
+
+def _check_budget(population: int, iterations: int, seed: int, archive_size: int) -> None:
+    """Raises InputError on a budget, seed or archive size the optimiser cannot take."""
     if not isinstance(population, int) or population < 4:
         raise InputError(f"population must be an integer >= 4, got {population!r}")
     if not isinstance(iterations, int) or iterations < 1:
@@ -291,61 +346,14 @@ def plan(
     if not isinstance(archive_size, int) or archive_size < 0 or 0 < archive_size < 3:
         raise InputError(f"archive size must be 0 (unbounded) or an integer >= 3, "
                          f"got {archive_size!r}")
-    weights = tuple(float(w) for w in weights)
-    try:
-        rule = parse_select(select)
-        algo = make_algorithm(algorithm, population, archive_size)
-        normalised_scores(np.zeros((1, 3)), weights)
-    except ValueError as err:
-        raise InputError(str(err)) from err
-    evaluator = Evaluator(mechanism, start_pose, goal_pose, options)
+
+
+def _move_bound(evaluator: Evaluator):
+    """The move's time-optimal bound; InputError if there is nothing to plan or t_max is short."""
     bound = time_optimal_bound(evaluator.start_joints, evaluator.goal_joints, evaluator.limits)
     if bound.T_bound_s <= 0.0:
         raise InputError("start and goal pose give the same joint values: nothing to plan")
     if evaluator.options.t_max_s < bound.T_bound_s:
         raise InputError(f"t_max {evaluator.options.t_max_s:g} s is below the time-optimal bound "
                          f"{bound.T_bound_s:.3f} s of this move: no trajectory can make it")
-    problem = TrajectoryProblem(evaluator)
-    seeds, seed_evals = np.empty((0, evaluator.n_var)), 0
-    if seeding:
-        seed_rng = np.random.default_rng([seed, 1])
-        seeds, seed_evals = seed_population(evaluator, int(population * SEED_FRACTION), seed_rng,
-                                            bound)
-    result: OptimiseResult = run(problem, algo, iterations, seed, seeds, progress)
-    if len(result.F) == 0:
-        raise PlanningError(
-            f"{algorithm} found no feasible trajectory in {iterations} iterations of "
-            f"{population}; raise --iterations or --population"
-        )
-    lazy = LazyVerifier(evaluator, result.X, result.F)
-    names = ("fastest", "smoothest", "easiest") if verify_extremes else ("fastest",)
-    (index, selected), extremes = _settle_all(lazy, rule, names, weights)
-    fastest_index = extremes["fastest"]
-    fastest = lazy.points[fastest_index]
-    return PlanResult(
-        start_pose=start_pose,
-        goal_pose=goal_pose,
-        mechanism=mechanism,
-        algorithm=result.algorithm,
-        seed=seed,
-        population=population,
-        iterations=iterations,
-        options=evaluator.options,
-        weights=weights,
-        start_joints=evaluator.start_joints.copy(),
-        goal_joints=evaluator.goal_joints.copy(),
-        selected=selected,
-        selected_index=index,
-        min_time=fastest,
-        pareto_X=result.X,
-        pareto_F=result.F,
-        bound=bound,
-        n_eval=result.n_eval + seed_evals,
-        optimise_wall_s=result.wall_s,
-        seeding=seeding,
-        select=select,
-        archive_size=archive_size,
-        min_time_index=fastest_index,
-        verified=dict(lazy.points),
-        extremes=extremes,
-    )
+    return bound

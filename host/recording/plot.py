@@ -78,36 +78,11 @@ def plot_tracking(
 
     out = Path(out)
     t0 = motion_start_host_s(rec)
-    sp, fb = rec.setpoints, rec.feedback
-    sp_mask = window_mask(sp.log_time_ns, rec, start_s, end_s)
-    fb_mask = window_mask(fb.log_time_ns, rec, start_s, end_s)
-    if start_s is None and len(sp):
-        # Feedback before the first setpoint is mostly homing from arbitrary power-up counts:
-        # by default the plot starts 1 s before the first motion (--start-s shows the rest).
-        fb_mask &= fb.host_time_s >= np.nanmin(sp.host_time_s) - 1.0
+    sp_mask, fb_mask = _tracking_masks(rec, start_s, end_s)
     track = tracking(rec, start_s, end_s)
     fig, axes = plt.subplots(len(JOINT_FIELDS), 2, figsize=(12, 16), sharex=True, squeeze=False)
     for j, field in enumerate(JOINT_FIELDS):
-        left, right = axes[j]
-        unit = field.split("_")[1]
-        if len(sp):
-            left.plot(*gapped(sp.host_time_s[sp_mask] - t0, sp.positions[sp_mask, j]),
-                      label="setpoint", lw=1.2)
-        if len(fb):
-            left.plot(*gapped(fb.host_time_s[fb_mask] - t0, fb.positions[fb_mask, j]), "--",
-                      label="feedback", lw=1.0)
-        left.set_ylabel(f"{field.split('_')[0]} ({unit})")
-        right.plot(*gapped(track.time_s, track.error[:, j]), color="tab:red", lw=1.0)
-        _widen_flat(right, track.error[:, j])
-        right.set_ylabel(f"error ({unit})")
-        stats = track.stats[j]
-        if np.isfinite(stats.max_abs):
-            right.set_title(
-                f"max {stats.max_abs:.4g} {unit}, RMS {stats.rms:.4g} {unit}", fontsize=8
-            )
-        for ax in (left, right):
-            ax.grid(True, alpha=0.3)
-            ax.ticklabel_format(axis="y", useOffset=False)  # no "1e-13+1e-1" on flat errors
+        _plot_joint(axes[j], rec, j, field, (sp_mask, fb_mask), track, t0)
     if axes[0][0].get_legend_handles_labels()[0]:
         axes[0][0].legend(loc="best", fontsize=8)
     axes[0][0].set_title("setpoint vs feedback", fontsize=9)
@@ -115,6 +90,56 @@ def plot_tracking(
         ax.set_xlabel("time since motion start (s, host clock)")
     fig.suptitle(f"{rec.path.name}: tracking (setpoint − feedback)")
     fig.tight_layout()
+    _save(plt, fig, out)
+    return out
+
+
+def _tracking_masks(rec: Recording, start_s: float | None,
+                    end_s: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """Which setpoints and which feedback samples the tracking plot shows."""
+    sp, fb = rec.setpoints, rec.feedback
+    sp_mask = window_mask(sp.log_time_ns, rec, start_s, end_s)
+    fb_mask = window_mask(fb.log_time_ns, rec, start_s, end_s)
+    if start_s is None and len(sp):
+        # Feedback before the first setpoint is mostly homing from arbitrary power-up counts:
+        # by default the plot starts 1 s before the first motion (--start-s shows the rest).
+        fb_mask &= fb.host_time_s >= np.nanmin(sp.host_time_s) - 1.0
+    return sp_mask, fb_mask
+
+
+def _plot_joint(row, rec: Recording, j: int, field: str,
+                masks: tuple[np.ndarray, np.ndarray], track, t0: float) -> None:
+    """One joint's row: positions (left) and setpoint − feedback (right)."""
+    left, right = row
+    sp, fb = rec.setpoints, rec.feedback
+    sp_mask, fb_mask = masks
+    unit = field.split("_")[1]
+    if len(sp):
+        left.plot(*gapped(sp.host_time_s[sp_mask] - t0, sp.positions[sp_mask, j]),
+                  label="setpoint", lw=1.2)
+    if len(fb):
+        left.plot(*gapped(fb.host_time_s[fb_mask] - t0, fb.positions[fb_mask, j]), "--",
+                  label="feedback", lw=1.0)
+    left.set_ylabel(f"{field.split('_')[0]} ({unit})")
+    right.plot(*gapped(track.time_s, track.error[:, j]), color="tab:red", lw=1.0)
+    _widen_flat(right, track.error[:, j])
+    right.set_ylabel(f"error ({unit})")
+    stats = track.stats[j]
+    if np.isfinite(stats.max_abs):
+        right.set_title(
+            f"max {stats.max_abs:.4g} {unit}, RMS {stats.rms:.4g} {unit}", fontsize=8
+        )
+    for ax in (left, right):
+        ax.grid(True, alpha=0.3)
+        ax.ticklabel_format(axis="y", useOffset=False)  # no "1e-13+1e-1" on flat errors
+
+
+def _save(plt, fig, out: Path) -> None:
+    """Write the figure as a PNG and close it.
+
+    Raises:
+        RecordingError: the PNG cannot be written.
+    """
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out, dpi=80)
@@ -122,4 +147,3 @@ def plot_tracking(
         raise RecordingError(f"cannot write plot {out}: {err.strerror or err}") from err
     finally:
         plt.close(fig)
-    return out

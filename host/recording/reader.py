@@ -13,7 +13,7 @@ import json
 import struct
 from collections.abc import Collection, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import can
 import numpy as np
@@ -21,7 +21,7 @@ from dockctl.host.recording import channels as ch
 from dockctl.host.recording.chunks import chunk_records
 from dockctl.host.recording.errors import RecordingError
 from mcap.exceptions import InvalidMagic, McapError
-from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata
 from mcap.stream_reader import StreamReader
 
 try:  # chunk decompression errors are not McapErrors
@@ -229,74 +229,92 @@ def read_recording(path: str | Path, topics: Collection[str] | None = None) -> R
     except OSError as err:
         raise RecordingError(f"cannot open recording {path}: {err.strerror or err}") from err
     with stream:
-        size = path.stat().st_size
-        rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in ALL_TOPICS}
-        counts: dict[str, int] = {}
-        metadata: dict[str, dict[str, str]] = {}
-        channels: dict[int, str] = {}
-        encodings: dict[str, str] = {}
-        header_seen = footer_seen = False
-        reason: str | None = None
-        good_offset = 0
-        first_ns = last_ns = None
+        scan = _Scan(wanted, path.stat().st_size)
+        scan.read(stream, path)
+    try:
+        rows = scan.rows
+        if scan.encodings.get(ch.TOPIC_SCENE, "json") != "json":  # foxglove-sdk protobuf: raw
+            rows[ch.TOPIC_SCENE] = [(t, _Raw(d)) for t, d in rows[ch.TOPIC_SCENE]]
+        return _build(path, scan)
+    except (ValueError, KeyError, TypeError) as err:
+        raise RecordingError(f"{path}: a message does not match its schema ({err})") from err
+
+
+class _Scan:
+    """One pass over an MCAP file's records: messages by topic, metadata, where it broke off."""
+
+    def __init__(self, wanted: set[str], size: int) -> None:
+        self.wanted, self.size = wanted, size
+        self.rows: dict[str, list[tuple[int, Any]]] = {t: [] for t in ALL_TOPICS}
+        self.counts: dict[str, int] = {}
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.channels: dict[int, str] = {}
+        self.encodings: dict[str, str] = {}
+        self.header_seen = self.footer_seen = False
+        self.reason: str | None = None
+        self.good_offset = 0
+        self.first_ns: int | None = None
+        self.last_ns: int | None = None
+
+    def take(self, messages: list[tuple[int, int, bytes]]) -> None:
+        for channel_id, t, data in messages:
+            topic = self.channels.get(channel_id)
+            if topic is None:
+                continue
+            self.counts[topic] = self.counts.get(topic, 0) + 1
+            self.first_ns = t if self.first_ns is None or t < self.first_ns else self.first_ns
+            self.last_ns = t if self.last_ns is None or t > self.last_ns else self.last_ns
+            if topic in self.wanted and topic in self.rows:
+                self.rows[topic].append((t, data))
+
+    def record(self, record: Any) -> None:
+        if isinstance(record, Chunk):
+            chunk_channels, messages = chunk_records(record)
+            self.channels.update((c.id, c.topic) for c in chunk_channels)
+            self.encodings.update((c.topic, c.message_encoding) for c in chunk_channels)
+            self.take(messages)
+        elif isinstance(record, Message):
+            self.take([(record.channel_id, record.log_time, record.data)])
+        elif isinstance(record, Channel):
+            self.channels[record.id] = record.topic
+            self.encodings[record.topic] = record.message_encoding
+        elif isinstance(record, Header):
+            self.header_seen = True
+        elif isinstance(record, Metadata):
+            self.metadata[record.name] = dict(record.metadata)
+        elif isinstance(record, Footer):
+            self.footer_seen = True
+
+    def read(self, stream: BinaryIO, path: Path) -> None:
+        """Every record up to the end or the first damage (``reason`` says which).
+
+        Raises:
+            RecordingError: damaged before the header: not an MCAP file.
+        """
         reader = StreamReader(
             stream, emit_chunks=True, validate_crcs=True, record_size_limit=_RECORD_SIZE_LIMIT_BYTES
         )
-
-        def take(messages: list[tuple[int, int, bytes]]) -> None:
-            nonlocal first_ns, last_ns
-            for channel_id, t, data in messages:
-                topic = channels.get(channel_id)
-                if topic is None:
-                    continue
-                counts[topic] = counts.get(topic, 0) + 1
-                first_ns = t if first_ns is None or t < first_ns else first_ns
-                last_ns = t if last_ns is None or t > last_ns else last_ns
-                if topic in wanted and topic in rows:
-                    rows[topic].append((t, data))
-
+        good, size = 0, self.size
         try:
             for record in reader.records:
-                if isinstance(record, Chunk):
-                    chunk_channels, messages = chunk_records(record)
-                    channels.update((c.id, c.topic) for c in chunk_channels)
-                    encodings.update((c.topic, c.message_encoding) for c in chunk_channels)
-                    take(messages)
-                elif isinstance(record, Message):
-                    take([(record.channel_id, record.log_time, record.data)])
-                elif isinstance(record, Channel):
-                    channels[record.id] = record.topic
-                    encodings[record.topic] = record.message_encoding
-                elif isinstance(record, Header):
-                    header_seen = True
-                elif isinstance(record, Metadata):
-                    metadata[record.name] = dict(record.metadata)
-                elif isinstance(record, Footer):
-                    footer_seen = True
-                elif isinstance(record, Schema):
-                    pass
-                good_offset = stream.tell()
+                self.record(record)
+                good = self.good_offset = stream.tell()
         except InvalidMagic as err:
-            if not header_seen:
+            if not self.header_seen:
                 raise RecordingError(f"{path} is not an MCAP file") from err
-            reason = "bad trailing magic"
+            self.reason = "bad trailing magic"
         except _DAMAGE as err:
-            if not header_seen:
+            if not self.header_seen:
                 raise RecordingError(f"{path} is not an MCAP file (no readable header)") from err
-            if good_offset >= size:
-                reason = f"no footer: the writer did not finish (file ends at byte {size})"
+            if good >= size:
+                self.reason = f"no footer: the writer did not finish (file ends at byte {size})"
             elif stream.tell() >= size:
-                reason = f"the file ends inside a record after byte {good_offset} of {size}"
+                self.reason = f"the file ends inside a record after byte {good} of {size}"
             else:
-                reason = f"damaged record after byte {good_offset} of {size} ({type(err).__name__})"
-        if not footer_seen and reason is None:
-            reason = f"no footer after byte {good_offset} of {size}"
-    try:
-        if encodings.get(ch.TOPIC_SCENE, "json") != "json":  # foxglove-sdk protobuf: kept raw
-            rows[ch.TOPIC_SCENE] = [(t, _Raw(d)) for t, d in rows[ch.TOPIC_SCENE]]
-        return _build(path, rows, counts, metadata, first_ns, last_ns, reason, good_offset, size)
-    except (ValueError, KeyError, TypeError) as err:
-        raise RecordingError(f"{path}: a message does not match its schema ({err})") from err
+                self.reason = (f"damaged record after byte {good} of {size} "
+                               f"({type(err).__name__})")
+        if not self.footer_seen and self.reason is None:
+            self.reason = f"no footer after byte {good} of {size}"
 
 
 def _decode(rows: list[tuple[int, Any]]) -> tuple[np.ndarray, list[dict[str, Any]]]:
@@ -316,38 +334,53 @@ def _matrix(msgs: list[dict[str, Any]], names: tuple[str, ...], dtype: type = fl
     return np.array(rows, dtype=dtype).reshape(len(msgs), len(names))
 
 
-def _build(
-    path: Path,
-    rows: dict[str, list[tuple[int, Any]]],
-    counts: dict[str, int],
-    metadata: dict[str, dict[str, str]],
-    first_ns: int | None,
-    last_ns: int | None,
-    reason: str | None,
-    good_offset: int,
-    size: int,
-) -> Recording:
-    t, msgs = _decode(rows[ch.TOPIC_SETPOINT])
-    setpoints = SetpointSeries(
-        t,
-        _column(msgs, "motion_time_s"),
-        _column(msgs, "host_time_s"),
-        _matrix(msgs, ch.JOINT_FIELDS),
+def _build(path: Path, scan: _Scan) -> Recording:
+    rows = scan.rows
+    plan_rows = rows[ch.TOPIC_PLAN]
+    return Recording(
+        path=path,
+        metadata=scan.metadata,
+        plan=json.loads(plan_rows[0][1]) if plan_rows else None,
+        setpoints=_setpoints(rows[ch.TOPIC_SETPOINT]),
+        feedback=_feedback(rows[ch.TOPIC_FEEDBACK]),
+        poses=_poses(rows[ch.TOPIC_POSE]),
+        events=_events(rows[ch.TOPIC_EVENTS]),
+        can_frames=_frames(rows[ch.TOPIC_CAN]),
+        scenes=tuple(bytes(data) if isinstance(data, _Raw) else json.loads(data)
+                     for _, data in rows[ch.TOPIC_SCENE]),
+        channel_counts=scan.counts,
+        start_time_ns=scan.first_ns or 0,
+        end_time_ns=scan.last_ns or 0,
+        salvaged=scan.reason is not None,
+        salvage_reason=scan.reason,
+        messages_read=sum(scan.counts.values()),
+        bytes_read=scan.good_offset,
+        size_bytes=scan.size,
     )
-    t, msgs = _decode(rows[ch.TOPIC_FEEDBACK])
-    feedback = FeedbackSeries(
-        t,
-        _column(msgs, "drive_time_s"),
-        _column(msgs, "host_time_s"),
-        _matrix(msgs, ch.JOINT_FIELDS),
-        _matrix(msgs, ch.STATUSWORD_FIELDS, dtype=np.int64),
-    )
-    t, msgs = _decode(rows[ch.TOPIC_POSE])
-    poses = PoseSeries(
-        t, _column(msgs, "host_time_s"), _matrix(msgs, ch.POSE_FIELDS), _column(msgs, "residual_mm")
-    )
-    t, msgs = _decode(rows[ch.TOPIC_EVENTS])
-    events = tuple(
+
+
+def _setpoints(rows: list[tuple[int, Any]]) -> SetpointSeries:
+    t, msgs = _decode(rows)
+    return SetpointSeries(t, _column(msgs, "motion_time_s"), _column(msgs, "host_time_s"),
+                          _matrix(msgs, ch.JOINT_FIELDS))
+
+
+def _feedback(rows: list[tuple[int, Any]]) -> FeedbackSeries:
+    t, msgs = _decode(rows)
+    return FeedbackSeries(t, _column(msgs, "drive_time_s"), _column(msgs, "host_time_s"),
+                          _matrix(msgs, ch.JOINT_FIELDS),
+                          _matrix(msgs, ch.STATUSWORD_FIELDS, dtype=np.int64))
+
+
+def _poses(rows: list[tuple[int, Any]]) -> PoseSeries:
+    t, msgs = _decode(rows)
+    return PoseSeries(t, _column(msgs, "host_time_s"), _matrix(msgs, ch.POSE_FIELDS),
+                      _column(msgs, "residual_mm"))
+
+
+def _events(rows: list[tuple[int, Any]]) -> tuple[RecordedEvent, ...]:
+    t, msgs = _decode(rows)
+    return tuple(
         RecordedEvent(
             int(ts),
             m.get("host_time_s"),
@@ -359,8 +392,11 @@ def _build(
         )
         for ts, m in zip(t, msgs, strict=True)
     )
-    t, msgs = _decode(rows[ch.TOPIC_CAN])
-    frames = tuple(
+
+
+def _frames(rows: list[tuple[int, Any]]) -> tuple[RecordedFrame, ...]:
+    t, msgs = _decode(rows)
+    return tuple(
         RecordedFrame(
             int(ts),
             float(m["host_time_s"]),
@@ -376,31 +412,6 @@ def _build(
             bytes.fromhex(m["data_hex"]),
         )
         for ts, m in zip(t, msgs, strict=True)
-    )
-    plan_rows = rows[ch.TOPIC_PLAN]
-    plan = json.loads(plan_rows[0][1]) if plan_rows else None
-    scenes = tuple(
-        bytes(data) if isinstance(data, _Raw) else json.loads(data)
-        for _, data in rows[ch.TOPIC_SCENE]
-    )
-    return Recording(
-        path=path,
-        metadata=metadata,
-        plan=plan,
-        setpoints=setpoints,
-        feedback=feedback,
-        poses=poses,
-        events=events,
-        can_frames=frames,
-        scenes=scenes,
-        channel_counts=counts,
-        start_time_ns=first_ns or 0,
-        end_time_ns=last_ns or 0,
-        salvaged=reason is not None,
-        salvage_reason=reason,
-        messages_read=sum(counts.values()),
-        bytes_read=good_offset,
-        size_bytes=size,
     )
 
 
