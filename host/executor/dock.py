@@ -31,6 +31,7 @@ from dockctl.host.executor.planner_process import plan_in_subprocess
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose
 from dockctl.host.planning.output import plan_document
+from dockctl.host.planning.pose import POSE_FIELDS
 from dockctl.host.planning.problem import PlannerOptions
 from dockctl.host.recording import EventKind
 from dockctl.protocol.joints import JOINTS
@@ -38,7 +39,7 @@ from dockctl.protocol.joints import JOINTS
 MIN_MOVE_MM = 0.01
 MIN_MOVE_DEG = 0.001
 #: The dock summary's pose keys (plan.json's vocabulary).
-POSE_KEYS = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
+POSE_KEYS = POSE_FIELDS
 #: Algorithms ``dock`` can plan with.
 ALGORITHMS = ("lcssa", "ssa", "nsga2")
 

@@ -27,12 +27,13 @@ from dockctl.host.devices.drive import Feedback, RemoteDrive
 from dockctl.host.executor.clock import SendCounter, StreamClock
 from dockctl.host.executor.safety import Safety
 from dockctl.host.planning.kinematics import forward
-from dockctl.host.planning.mechanism import JOINT_NAMES, Mechanism
+from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import EventKind, NullRecorder
 from dockctl.host.transport.clock import BusClock, wall_time_s
 from dockctl.protocol.cia402 import SW_INTERNAL_LIMIT_ACTIVE
 from dockctl.protocol.emcy import EmcyCode, describe_emcy
 from dockctl.protocol.frames import Emcy
+from dockctl.protocol.joints import JOINT_NAMES
 from dockctl.protocol.timing import unwrap_slot
 
 logger = logging.getLogger(__name__)
@@ -228,7 +229,7 @@ class FeedbackMonitor:
         limited = [i for i, sw in enumerate(statuswords) if sw & SW_INTERNAL_LIMIT_ACTIVE]
         if limited:
             j = limited[0]
-            self.safety.trip(f"J{j + 1}: limit switch or software limit active", f"J{j + 1}")
+            self.safety.trip(f"{JOINT_NAMES[j]}: limit switch or software limit active", JOINT_NAMES[j])
         fk = forward(self.mech, positions)
         span_err = abs(float(fk.span_error_mm))
         self.max_span_error_mm = max(self.max_span_error_mm, span_err)
@@ -244,8 +245,8 @@ class FeedbackMonitor:
             bad = np.nonzero(err > self.window)[0]
             if bad.size:
                 j = int(bad[0])
-                self.safety.trip(f"J{j + 1}: following error {err[j]:.3f} exceeds window "
-                                 f"{self.window[j]}", f"J{j + 1}")
+                self.safety.trip(f"{JOINT_NAMES[j]}: following error {err[j]:.3f} exceeds "
+                                 f"window {self.window[j]}", JOINT_NAMES[j])
         if ctx.clock.complete(ctx.sent.highest):
             return
         margin = ctx.clock.margin_s(ctx.sent.highest, frame_s)

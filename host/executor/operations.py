@@ -20,13 +20,14 @@ from dockctl.host.executor.session import Session, motion_guard
 from dockctl.host.executor.stream import SCENE_PERIOD_S, Stream, StreamResult, record_pose
 from dockctl.host.planning import Pose, check_reachable, forward, inverse
 from dockctl.host.recording import EventKind
-from dockctl.protocol.joints import JOINT_NAMES, JOINTS
+from dockctl.protocol.joints import JOINT_NAMES, JOINTS, POSE_FIELDS
 from ruckig import InputParameter, Result, Ruckig
 from ruckig import Trajectory as RuckigTrajectory
 
 logger = logging.getLogger(__name__)
 
-POSE_AXES = {"x": 0, "y": 1, "z": 2, "yaw": 3, "pitch": 4, "roll": 5}
+#: Jog axes by pose field (``x`` … ``roll``), in pose order.
+POSE_AXES = {f.rsplit("_", 1)[0]: i for i, f in enumerate(POSE_FIELDS)}
 PAIRS = {j.index: JOINT_NAMES.index(j.pair) for j in JOINTS}
 ZERO_MOVE_TIMEOUT_S = 30.0
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from dockctl.host.errors import PlanningError, ReachError
-from dockctl.host.planning.mechanism import JOINT_NAMES, JOINT_UNITS
+from dockctl.protocol.joints import JOINT_NAMES, JOINT_UNITS
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
 #: Tolerance on the position extrema of a time-optimal profile (mm or deg).

@@ -13,8 +13,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from dockctl.host.errors import InputError, PlanningError, ReachError
-from dockctl.host.planning.mechanism import JOINT_NAMES
 from dockctl.host.planning.trajectory import Trajectory
+from dockctl.protocol.joints import JOINT_NAMES
 
 MAX_VERIFY_PERIOD_S = 0.001
 LIMIT_KINDS = ("position", "velocity", "accel", "jerk")

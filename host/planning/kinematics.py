@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from dockctl.host.errors import ReachError
-from dockctl.host.planning.mechanism import JOINT_NAMES, Mechanism
+from dockctl.host.planning.mechanism import Mechanism
+from dockctl.protocol.joints import JOINT_NAMES
 
 DEG = np.pi / 180.0
 

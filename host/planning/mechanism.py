@@ -18,13 +18,11 @@ from dockctl.host.configuration.yaml_files import Section, load_yaml_mapping
 from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.planning.frames import Frame, pose_from_frame
 from dockctl.host.planning.pose import POSE_FIELDS, Pose
+from dockctl.protocol.joints import JOINT_NAMES, JOINT_UNITS, JOINTS  # noqa: F401 (re-exported)
 
 MECHANISM_CONFIG = "mechanism.yaml"
 """The default platform (paper Table 4 strokes), found by ``find_config``."""
 
-JOINT_NAMES = ("J1", "J2", "J3", "J4", "J5", "J6", "J7", "J8")
-JOINT_UNITS = ("mm", "mm", "mm", "deg", "mm", "mm", "mm", "deg")
-"""Native unit of each joint, in the order of every joint array."""
 
 
 class Axis(enum.Enum):
@@ -36,7 +34,6 @@ class Axis(enum.Enum):
     ROLL = "roll"
 
 
-_AXES = (Axis.X, Axis.Y, Axis.Z, Axis.ROLL)
 
 
 @dataclass(frozen=True)
@@ -129,8 +126,8 @@ def _read_pose(sec: Section) -> Pose:
 
 
 def _read_joint(sec: Section, index: int) -> JointSpec:
-    name = JOINT_NAMES[index]
-    axis = _AXES[index % 4]
+    joint = JOINTS[index]  # the fixed joint table: name, axis, unit, stage
+    name, axis = joint.name, Axis(joint.axis)
     got_name = sec.str("name")
     if got_name != name:
         raise sec.error(
@@ -142,11 +139,11 @@ def _read_joint(sec: Section, index: int) -> JointSpec:
         raise sec.error(
             "axis", f"{name} must be axis {axis.value!r} (fixed joint table), got {got_axis!r}"
         )
-    u = "deg" if axis is Axis.ROLL else "mm"
+    u = joint.unit
     stroke_max = 90.0 if axis is Axis.ROLL else 5000.0
     spec = JointSpec(
         name=name,
-        stage=1 if index < 4 else 2,
+        stage=joint.stage + 1,
         axis=axis,
         half_stroke=sec.float(f"half_stroke_{u}", above=0.0, maxval=stroke_max),
         max_velocity=sec.float(f"max_velocity_{u}_s", above=0.0, maxval=1e4),

@@ -20,9 +20,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from dockctl.host.errors import InputError
-from dockctl.host.planning.mechanism import JOINT_NAMES, JOINT_UNITS
 from dockctl.host.planning.pareto_csv import PARETO_CSV_FILE, write_pareto_csv
 from dockctl.host.planning.pose import POSE_FIELDS, Pose
+from dockctl.protocol.joints import JOINT_NAMES, JOINT_UNITS
 
 if TYPE_CHECKING:  # the loader must stay light: no optimiser imports for load_plan
     from dockctl.host.planning.plan import PlanResult, VerifiedPoint

@@ -10,7 +10,10 @@ import numpy as np
 from dockctl.host.errors import InputError
 
 POSE_FIELDS = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
-"""Order of the six pose numbers everywhere (arrays, CLI, YAML, CSV)."""
+"""Order and names of the six pose numbers of plans and scenarios (arrays, CLI, YAML, CSV,
+plan.json). Recordings name the same six numbers :data:`dockctl.protocol.joints.POSE_FIELDS`
+(``yaw_deg`` = ``alpha_deg``, ``pitch_deg`` = ``beta_deg``, ``roll_deg`` = ``gamma_deg``); each
+file format keeps its field names."""
 
 
 @dataclass(frozen=True)

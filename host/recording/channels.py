@@ -14,24 +14,15 @@ import enum
 import json
 from typing import Any
 
+from dockctl.protocol.joints import JOINT_NAMES, JOINTS, POSE_FIELDS
 from foxglove.messages import FrameTransforms, JointStates, Log, SceneUpdate
 
-JOINT_FIELDS: tuple[str, ...] = (
-    "J1_mm",
-    "J2_mm",
-    "J3_mm",
-    "J4_deg",
-    "J5_mm",
-    "J6_mm",
-    "J7_mm",
-    "J8_deg",
-)
-"""The eight joint position fields, in joint order (J1 feed, J2 lateral, J3 lift, J4 roll of
-stage 1; J5–J8 the same for stage 2)."""
+JOINT_FIELDS: tuple[str, ...] = tuple(f"{j.name}_{j.unit}" for j in JOINTS)
+"""The eight joint position fields, in joint order (``J1_mm`` … ``J4_deg``, ``J5_mm`` …
+``J8_deg``: J1 feed, J2 lateral, J3 lift, J4 roll of stage 1; J5–J8 the same for stage 2),
+from the joint table."""
 
-JOINT_NAMES: tuple[str, ...] = tuple(f.split("_")[0] for f in JOINT_FIELDS)
 STATUSWORD_FIELDS: tuple[str, ...] = tuple(f"{j}_statusword" for j in JOINT_NAMES)
-POSE_FIELDS: tuple[str, ...] = ("x_mm", "y_mm", "z_mm", "yaw_deg", "pitch_deg", "roll_deg")
 
 TOPIC_PLAN = "/plan"
 TOPIC_SETPOINT = "/joints/setpoint"
@@ -105,9 +96,8 @@ def _number(description: str) -> dict[str, Any]:
 
 def _joint_props(what: str) -> dict[str, Any]:
     props: dict[str, Any] = {}
-    for field in JOINT_FIELDS:
-        unit = "mm" if field.endswith("_mm") else "deg"
-        props[field] = _number(f"{field.split('_')[0]} {what} ({unit})")
+    for field, joint in zip(JOINT_FIELDS, JOINTS, strict=True):
+        props[field] = _number(f"{joint.name} {what} ({joint.unit})")
     return props
 
 
@@ -165,12 +155,14 @@ POSE_SCHEMA = _object(
     "Segment pose from forward kinematics of the feedback; R = Rz(yaw)·Ry(pitch)·Rx(roll)",
     {
         "host_time_s": _number("Host monotonic clock (s) of the feedback the pose comes from"),
-        "x_mm": _number("Segment centre x (mm), docking direction"),
-        "y_mm": _number("Segment centre y (mm), lateral"),
-        "z_mm": _number("Segment centre z (mm), up"),
-        "yaw_deg": _number("Rotation about z (deg)"),
-        "pitch_deg": _number("Rotation about y (deg)"),
-        "roll_deg": _number("Rotation about x (deg)"),
+        **dict(zip(POSE_FIELDS, (
+            _number("Segment centre x (mm), docking direction"),
+            _number("Segment centre y (mm), lateral"),
+            _number("Segment centre z (mm), up"),
+            _number("Rotation about z (deg)"),
+            _number("Rotation about y (deg)"),
+            _number("Rotation about x (deg)"),
+        ), strict=True)),
         "residual_mm": _number(
             "Consistency residual of the over-determined forward kinematics (mm)"
         ),

@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from dockctl.host.recording.channels import JOINT_FIELDS, JOINT_NAMES, EventKind
+from dockctl.host.recording.channels import JOINT_FIELDS, EventKind
+from dockctl.protocol.joints import JOINT_NAMES
 from foxglove.messages import JointState, JointStates, Log, LogLevel, Timestamp
 
 LOG_LEVELS: dict[EventKind, LogLevel] = {
