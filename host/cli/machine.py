@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 from dockctl.host.cli.args import parse_choice, parse_float, parse_int, parse_pose
-from dockctl.host.devices.state import MachineState
+from dockctl.host.devices.state import MachineEvent, MachineState
 from dockctl.host.errors import InputError, MotionAborted
 from dockctl.host.executor.config import load_machine_config
 from dockctl.host.executor.dock import (
@@ -406,7 +406,7 @@ def run_reset(args) -> int:
     mech, cfg = _configs(args)
     with _session(args, bus_from_args(args), cfg, mech, None) as s:
         s.listen()
-        s.machine.to(MachineState.CONNECTED, "reset")
+        s.machine.handle(MachineEvent.CONNECT, "reset")
         s.reset()
     print(json.dumps({"reset": True}) if args.json else "reset sent: drives disabled, faults "
           "cleared; enable with any motion command")

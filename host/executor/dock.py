@@ -139,7 +139,7 @@ def require_homed(session: Session, verb: str) -> None:
     """
     if session.machine.state is MachineState.HOMED:
         return
-    why = session.safety.position_lost or ", ".join(
+    why = session.machine.position_lost or ", ".join(
         d.joint for d in session.axes.drives if not d.homed) + " un-homed"
     raise MotionAborted(f"{verb} refused: machine is not homed ({why}; use --home)")
 

@@ -14,7 +14,7 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from dockctl.host.devices.state import MachineState
+from dockctl.host.devices.state import MachineEvent, MachineState
 from dockctl.host.errors import InputError, MotionAborted
 from dockctl.host.executor.session import Session, motion_guard
 from dockctl.host.executor.stream import SCENE_PERIOD_S, Stream, StreamResult, record_pose
@@ -99,7 +99,7 @@ def home(session: Session, joints: Sequence[int] | None = None,
     rec = session.recorder
     scene = _SceneEvery(session)
     with motion_guard(session, "homing"):
-        session.machine.to(MachineState.MOVING, "homing")
+        session.machine.handle(MachineEvent.START, "homing")
         for group in cfg.homing.sequence:
             group = tuple(j for j in group if j in wanted)
             if not group:
@@ -123,10 +123,9 @@ def home(session: Session, joints: Sequence[int] | None = None,
             raise MotionAborted("homing done but " + ", ".join(
                 f"{d.joint} (statusword 0x{(d.statusword or 0):04X})" for d in lost)
                 + " do not report homed")
-        session.machine.to(MachineState.ENABLED, "homing moves done")
-    if all(d.homed for d in session.axes.drives):
-        session.safety.position_lost = None
-        session.machine.to(MachineState.HOMED, "all joints homed")
+        session.machine.handle(MachineEvent.HOMING_FINISH, "homing moves done")
+    session.machine.confirm_homed(all(d.homed for d in session.axes.drives), "all joints homed",
+                                  homing_done=True)
     return done
 
 
@@ -238,10 +237,10 @@ def jog_joint(session: Session, joint: int, delta: float) -> None:
                          f"±{spec.limit(0):g} {spec.unit}")
     abort = threading.Event()
     with motion_guard(session, "jog"):
-        session.machine.to(MachineState.MOVING, f"jog {JOINT_NAMES[joint]}")
+        session.machine.handle(MachineEvent.START, f"jog {JOINT_NAMES[joint]}")
         session.axes.profile_move({joint: target}, {joint: 0.5 * spec.limit(1)}, abort,
                                   timeout_s=abs(delta) / (0.5 * spec.limit(1)) + 10.0)
-        session.machine.to(MachineState.HOMED, "jog done")
+        session.machine.handle(MachineEvent.FINISH, "jog done")
 
 
 def run_stream(session: Session, setpoints: np.ndarray, goal: Pose | None, what: str,

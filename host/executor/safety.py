@@ -46,9 +46,6 @@ class Safety:
         self._lock = threading.Lock()
         self.tripped: Trip | None = None
         self.estop_sent_s: float | None = None  # wall clock, the time base of frame stamps
-        #: A drive may have lost its position (missed steps, encoder glitch, limit switch):
-        #: the machine stays un-homed until the next homing, whatever the drives' homed bits say.
-        self.position_lost: str | None = None
 
     def clear(self) -> None:
         """Forget the last trip (only :meth:`dockctl.host.executor.session.Session.reset` calls it)."""
@@ -58,7 +55,7 @@ class Safety:
 
     def lose_position(self, why: str) -> None:
         """A drive may have lost its position: the machine is un-homed until the next homing."""
-        self.position_lost = why
+        self.machine.lose_position(why)
 
     def trip(self, reason: str, joint: str | None = None) -> None:
         with self._lock:

@@ -17,7 +17,7 @@ from contextlib import contextmanager
 import can
 from dockctl.host.configuration.files import find_config
 from dockctl.host.devices.axes import Axes
-from dockctl.host.devices.state import Machine, MachineState, StateChange
+from dockctl.host.devices.state import Machine, MachineEvent, StateChange
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import VIRTUAL_DRIVES_CONFIG, MachineConfig
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
@@ -111,7 +111,7 @@ class Session:
         self.axes.connect()
         self.axes.configure()
         self.axes.start()
-        self.machine.to(MachineState.CONNECTED, "all eight drives answered")
+        self.machine.handle(MachineEvent.CONNECT, "all eight drives answered")
 
     def listen(self) -> None:
         """Host heartbeat on, every drive's heartbeat seen: enough for SDO, nothing commanded."""
@@ -122,12 +122,10 @@ class Session:
         """CiA 402 OPERATION ENABLED on all drives: the machine is ENABLED (or HOMED)."""
         self.axes.enable(mode)
         self._enabled_here = True
-        homed = all(d.homed for d in self.axes.drives) and self.safety.position_lost is None
-        self.machine.to(MachineState.ENABLED, "operation enabled")
-        if self.safety.position_lost is not None:
-            self.recorder.event(EventKind.WARNING, f"un-homed: {self.safety.position_lost}")
-        if homed:
-            self.machine.to(MachineState.HOMED, "drives report homed")
+        self.machine.handle(MachineEvent.ENABLE, "operation enabled")
+        if self.machine.position_lost is not None:
+            self.recorder.event(EventKind.WARNING, f"un-homed: {self.machine.position_lost}")
+        self.machine.confirm_homed(all(d.homed for d in self.axes.drives), "drives report homed")
 
     def close(self) -> None:
         """Release the drives, stop the heartbeat, shut the bus (and embedded drives) down.

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from dockctl.host.devices.axes import Axes
-from dockctl.host.devices.state import MachineState
+from dockctl.host.devices.state import MachineEvent
 from dockctl.host.errors import InputError, MotionAborted
 from dockctl.host.executor.clock import SendCounter, StreamClock, StreamTiming
 from dockctl.host.executor.monitor import FeedbackMonitor, StreamContext, Watchdog
@@ -118,7 +118,7 @@ class Stream:
             MotionAborted: E-STOP during the stream (with its reason).
         """
         self.axes.enable(OpMode.INTERPOLATED_POSITION)
-        self.safety.machine.to(MachineState.MOVING, "stream start")
+        self.safety.machine.handle(MachineEvent.START, "stream start")
         self.recorder.event(EventKind.MOTION, "stream start", slots=self.timing.slots,
                             period_s=self.timing.period_s,
                             lookahead_s=self.timing.lookahead_slots * self.timing.period_s)
@@ -214,7 +214,7 @@ class Stream:
         """Clear bit 4 (rule 7), back to HOMED, record the final pose."""
         for d in self.axes.drives:
             d.send_control(Command.ENABLE_OPERATION.value, OpMode.INTERPOLATED_POSITION)
-        self.safety.machine.to(MachineState.HOMED, "stream done")
+        self.safety.machine.handle(MachineEvent.FINISH, "stream done")
         final = tuple(self.axes.positions())
         record_pose(self.recorder, self.mech, np.asarray(final), self.goal_pose, time.monotonic())
         end_time = (self.timing.slots - 1) * self.timing.period_s
