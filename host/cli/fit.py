@@ -42,13 +42,14 @@ def _fmt_pose(values) -> str:
 
 def run_fit(args: argparse.Namespace) -> int:
     """Parse, fit, print."""
-    from dockctl.host.cli.plan import _float, _int, parse_pose
+    from dockctl.host.cli.args import parse_float, parse_int, parse_pose
     from dockctl.host.fitting import FitOptions, fit_measurement, load_measurement
     from dockctl.host.planning.mechanism import load_mechanism
 
     options = FitOptions(
-        residual_tolerance_mm=_float(args.residual_tolerance_mm, "residual-tolerance-mm", 0.0),
-        trials=_int(args.trials, "trials", 2), seed=_int(args.seed, "seed", 0))
+        residual_tolerance_mm=parse_float(args.residual_tolerance_mm, "residual-tolerance-mm",
+                                          0.0),
+        trials=parse_int(args.trials, "trials", 2), seed=parse_int(args.seed, "seed", 0))
     if options.trials > 100_000:
         raise InputError(f"--trials: at most 100000, got {options.trials}")
     encoder = None if args.encoder_pose is None else parse_pose(args.encoder_pose,
