@@ -229,7 +229,8 @@ class FeedbackMonitor:
         limited = [i for i, sw in enumerate(statuswords) if sw & SW_INTERNAL_LIMIT_ACTIVE]
         if limited:
             j = limited[0]
-            self.safety.trip(f"{JOINT_NAMES[j]}: limit switch or software limit active", JOINT_NAMES[j])
+            self.safety.trip(f"{JOINT_NAMES[j]}: limit switch or software limit active",
+                             JOINT_NAMES[j])
         fk = forward(self.mech, positions)
         span_err = abs(float(fk.span_error_mm))
         self.max_span_error_mm = max(self.max_span_error_mm, span_err)
