@@ -31,8 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", metavar="A-B", help="override the study's seeds")
     p.add_argument("--population", metavar="N", help="override every budget's population")
     p.add_argument("--iterations", metavar="N", help="override every budget's iterations")
+    p.add_argument("--repeats", metavar="N", help="override the docks' repeats")
     p.add_argument("--plans-only", action="store_true",
-                   help="plans only, no docks (dock tasks are not implemented yet: docs/study.md)")
+                   help="plans only: skip the study's dock tasks")
     p.add_argument("--no-report", action="store_true", help="do not write DIR/report.md")
     p.set_defaults(func=run_study_command)
 
@@ -71,12 +72,15 @@ def run_study_command(args: argparse.Namespace) -> int:
         raise InputError(f"--population: must be >= 4, got {population}")
     iterations = _positive(args.iterations, "iterations", MAX_ITERATIONS)
     workers = _positive(args.workers, "workers", 1024)
+    repeats = _positive(args.repeats, "repeats", 1000)
     if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://")):
         raise InputError(f"--scheduler: expected tcp://HOST:PORT, got {args.scheduler!r}")
     out = Path(args.out)
     _check_out(out)
-    study = with_overrides(study, seeds, population, iterations)
-    cells = study.cells()
+    study = with_overrides(study, seeds, population, iterations, repeats)
+    cells = study.cells() + ([] if args.plans_only else study.dock_cells())
+    if not cells:
+        raise InputError(f"{args.study}: --plans-only and the study has no plans: nothing to run")
     logging.getLogger("distributed").setLevel(logging.WARNING)
     run = _run_with_progress(cells, out, args.scheduler, workers)
     report = None
@@ -85,9 +89,9 @@ def run_study_command(args: argparse.Namespace) -> int:
 
         command = (shlex.join(["dockctl", "study", *sys.argv[2:]])
                    if sys.argv[1:2] == ["study"] else f"dockctl study {args.study}")
-        report = write_report(study, out, command=command)
+        report = write_report(study, out, command=command, docks=not args.plans_only)
     print(f"{run.total} tasks: {run.skipped} already recorded, {run.done} done, {run.failed} "
-          f"failed in {run.wall_s:.1f} s on {run.n_workers} workers; results "
+          f"failed, {run.refused} refused in {run.wall_s:.1f} s on {run.n_workers} workers; results "
           f"{out / 'results.jsonl'}" + (f"; report {report}" if report else ""))
     return 0
 

@@ -15,6 +15,10 @@ with file:line:key)::
     t_max_s: [450]                       # optional, default [450]
     select: average                      # optional: the rule for the selected point
     weights: [1, 1, 1]                   # optional
+    docks: {...}                         # optional: dock tasks (host/study/docks.py)
+
+A study with a ``docks:`` section may leave out the plan grid (``scenarios``, ``algorithms``,
+``seeds``, ``budgets``): it is then docks only.
 
 Every scenario must be reachable on every mechanism it is paired with (checked on load, one
 line naming the joint). ``cells()`` expands the grid in a fixed order.
@@ -35,12 +39,15 @@ from dockctl.host.planning.kinematics import check_move_reachable
 from dockctl.host.planning.mechanism import load_mechanism
 from dockctl.host.planning.scenario import load_scenario
 from dockctl.host.study.cell import Cell
+from dockctl.host.study.docks import DockCell, DockGrid, parse_docks
 
 MAX_SEED = 2**32 - 1
 MAX_POPULATION = 100_000
 MAX_ITERATIONS = 100_000
 MAX_CELLS = 100_000
 SEEDINGS = ("ruckig", "none")
+PLAN_KEYS = ("scenarios", "mechanisms", "algorithms", "seeds", "budgets", "seeding",
+             "archive_size", "t_max_s", "select", "weights")
 
 
 @dataclass(frozen=True)
@@ -67,10 +74,19 @@ class Study:
     t_max_s: tuple[float, ...]
     select: str
     weights: tuple[float, float, float]
+    docks: DockGrid | None = None
+    dock_population: int | None = None
+    dock_iterations: int | None = None
+
+    def dock_cells(self) -> list[DockCell]:
+        """Every dock task (none without a ``docks:`` section)."""
+        if self.docks is None:
+            return []
+        return self.docks.cells(self.dock_population, self.dock_iterations)
 
     def cells(self) -> list[Cell]:
-        """Every cell of the grid, in a fixed order (scenario, mechanism, algorithm, budget,
-        seeding, archive, t_max, seed)."""
+        """Every plan cell of the grid, in a fixed order (scenario, mechanism, algorithm,
+        budget, seeding, archive, t_max, seed)."""
         out = []
         for sc, mech, algo, budget, seeding, archive, t_max, seed in itertools.product(
                 self.scenarios, self.mechanisms, self.algorithms, self.budgets, self.seeding,
@@ -174,6 +190,11 @@ def load_study(path: str | Path) -> Study:
     top = Section(load_yaml_mapping(path), path, "")
     base = path.parent
     name = top.str("name", path.stem)
+    docks = parse_docks(top.section("docks"), base) if top.has("docks") else None
+    if docks is not None and not any(top.has(k) for k in PLAN_KEYS):
+        top.finish()
+        return Study(name, str(path), (), (None,), (), (), (), (), (), (), "average",
+                     (1.0, 1.0, 1.0), docks)
     scenarios = _paths(top, "scenarios", base)
     mechanisms: tuple[Path | None, ...] = (
         _paths(top, "mechanisms", base) if top.has("mechanisms") else (None,))
@@ -199,7 +220,7 @@ def load_study(path: str | Path) -> Study:
         raise top.error("weights", "expected three numbers >= 0, not all zero")
     top.finish()
     study = Study(name, str(path), scenarios, mechanisms, algorithms, seeds, budgets, seeding,
-                  archive, t_max, select, weights)  # type: ignore[arg-type]
+                  archive, t_max, select, weights, docks)  # type: ignore[arg-type]
     _check_reachable(study)
     if len(study.cells()) > MAX_CELLS:
         raise ConfigError(f"{path}: {len(study.cells())} cells, more than {MAX_CELLS}")
@@ -219,11 +240,16 @@ def _check_reachable(study: Study) -> None:
 
 
 def with_overrides(study: Study, seeds: tuple[int, ...] | None = None,
-                   population: int | None = None, iterations: int | None = None) -> Study:
-    """The study with ``--seeds``, ``--population`` and ``--iterations`` applied."""
-    if seeds is not None:
+                   population: int | None = None, iterations: int | None = None,
+                   repeats: int | None = None) -> Study:
+    """The study with ``--seeds``, ``--population``, ``--iterations`` (plans and docks) and
+    ``--repeats`` (docks) applied."""
+    if seeds is not None and study.seeds:
         study = replace(study, seeds=seeds)
+    if repeats is not None and study.docks is not None:
+        study = replace(study, docks=replace(study.docks, repeats=repeats))
     if population is not None or iterations is not None:
+        study = replace(study, dock_population=population, dock_iterations=iterations)
         study = replace(study, budgets=tuple(
             Budget(population or b.population, iterations or b.iterations)
             for b in study.budgets))

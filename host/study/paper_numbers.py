@@ -24,6 +24,9 @@ PARETO_COUNTS = {"lcssa": 79, "ssa": 52}
 TABLE3_IMPROVEMENT_PERCENT = 35.57
 """The paper's "improves the total time for attitude adjustment by 35.57 %" (LC-SSA vs SSA)."""
 TABLE5_MEAN_S = 31.426
+"""Table 5: "the average time consumed is 31.426 s" over its five experiments."""
+TABLE5_TIMES_S = {1: 32.14, 2: 31.36, 3: 30.96, 4: 32.42, 5: 30.25}
+"""Table 5: the adjustment time of each of the five experiments (their mean is 31.426 s)."""
 BUDGET = {"population": 300, "iterations": 500}
 
 

@@ -1,10 +1,11 @@
-"""DIR/report.md and DIR/figures/: the study beside the paper's Tables 2–3 and Figs. 4 and 6.
+"""DIR/report.md and DIR/figures/: the study beside the paper's Tables 2–3, 5 and Figs. 4, 6, 10.
 
 Rows are grouped by everything but algorithm, seeding and seed (scenario, mechanism, budget,
 archive size, t_max); within a group every statistic is over seeds: median and interquartile
 range (25th–75th percentile). Hypervolume: of each run's reported front, every objective divided
 by 1.1 × its maximum over the group (so runs of one group share one reference), reference point
 (1, 1, 1), pymoo's ``HV``. LC-SSA against SSA: scipy's Wilcoxon signed-rank test, paired by seed.
+Dock tasks get their own section (Table 5, Fig. 10: ``report_docks.py``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from dockctl.host.study import paper_numbers as paper
 from dockctl.host.study.cell import Cell
 from dockctl.host.study.config import Study
+from dockctl.host.study.report_docks import is_dock_row, table5_section
 from dockctl.host.study.results import RESULTS_FILE, read_rows
 
 REPORT_FILE = "report.md"
@@ -163,27 +165,35 @@ def _group_section(lines: list[str], key: tuple, rows: list[dict], fig_dir: Path
         lines.append("")
 
 
-def write_report(study: Study, out_dir: Path, command: str) -> Path:
+def write_report(study: Study, out_dir: Path, command: str, docks: bool = True) -> Path:
     """Write DIR/report.md and DIR/figures/*.png from DIR/results.jsonl (replaced atomically).
+
+    Args:
+        docks: include the study's dock tasks (False: ``--plans-only``).
 
     Returns:
         The report path.
     """
     rows = read_rows(out_dir / RESULTS_FILE)
-    wanted = {c.task_id for c in study.cells()}
+    wanted = {c.task_id for c in study.cells() + (study.dock_cells() if docks else [])}
     rows = [r for r in rows if r["task"] in wanted]
-    ok = [r for r in rows if r["status"] == "ok"]
-    failed = [r for r in rows if r["status"] == "failed"]
+    dock_rows = [r for r in rows if is_dock_row(r)]
+    refused = [r for r in dock_rows if r["status"] == "refused"]
+    ok = [r for r in rows if r["status"] == "ok" and not is_dock_row(r)]
+    failed = [r for r in rows if r["status"] == "failed" and not is_dock_row(r)]
     now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     lines = [f"# Study: {study.name}", "",
              f"Every number below was made by `{command}` (study file {study.source}); written "
              f"{now}, load average {load} on {os.cpu_count()} cores.",
-             f"{len(wanted)} cells: {len(ok)} ok, {len(failed)} failed, "
-             f"{len(wanted) - len(rows)} not run. Medians and interquartile ranges over seeds; "
-             "every objective is verified on the 1 ms grid (time-stretched where needed).",
-             "", f"Paper's Table 5 mean dock time: {paper.TABLE5_MEAN_S} s (docks are not part "
-             "of this report: docs/study.md)."]
+             f"{len(wanted)} tasks: {len(ok)} plans ok, {len(failed)} plans failed, "
+             f"{len(dock_rows) - len(refused)} docks run, {len(refused)} docks refused, "
+             f"{len(wanted) - len(rows)} not run. Plans: medians and interquartile ranges over "
+             "seeds; every objective is verified on the 1 ms grid (time-stretched where "
+             "needed)."]
+    if not dock_rows:
+        lines += ["", f"Paper's Table 5 mean dock time: {paper.TABLE5_MEAN_S} s (this study "
+                  "ran no docks: a `docks:` section adds them, docs/study.md)."]
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for r in ok:
         groups[_key(Cell.from_dict(r["cell"]))].append(r)
@@ -191,6 +201,8 @@ def write_report(study: Study, out_dir: Path, command: str) -> Path:
     fig_dir.mkdir(exist_ok=True)
     for n, (key, group_rows) in enumerate(sorted(groups.items())):
         _group_section(lines, key, group_rows, fig_dir, n)
+    if dock_rows:
+        table5_section(lines, dock_rows, fig_dir, FIGURES_DIR)
     if failed:
         lines += ["", "## Failed tasks", "", "| algorithm | seed | seeding | error |",
                   "|---|---|---|---|"]

@@ -89,7 +89,7 @@ def test_failed_cell_recorded_others_finish_and_report_renders(tmp_path: Path) -
     report = write_report(study, out, command=f"dockctl study {study_path} --out {out}")
     text = report.read_text()
     for needle in ("Table 2", "Table 3", "Wilcoxon", "hypervolume", "Fig. 4", "Fig. 6",
-                   "cannot be true: 86.6 mm/s³ is 9.6×", "Failed tasks", "4 ok, 4 failed",
+                   "cannot be true: 86.6 mm/s³ is 9.6×", "Failed tasks", "4 plans ok, 4 plans failed",
                    f"dockctl study {study_path}", "dockctl plan --scenario"):
         assert needle in text, needle
     figures = sorted(p.name for p in (out / "figures").iterdir())
