@@ -35,6 +35,7 @@ logger = logging.getLogger(__name__)
 
 REALTIME = "realtime"
 """The worker resource a dock task takes one of."""
+PRE_SPAWN_ENV = "distributed.nanny.pre-spawn-environ"
 
 
 ProgressFn = Callable[[int, int, int], None]
@@ -80,9 +81,15 @@ def _client(scheduler: str | None, n_workers: int | None):
         logging.getLogger(name).setLevel(logging.WARNING)
     if scheduler is not None:
         return Client(scheduler, timeout="10s"), None
-    cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
-                           processes=True, host="127.0.0.1", dashboard_address=None,
-                           silence_logs=logging.ERROR, resources={REALTIME: 1})
+    import dask
+
+    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in every worker; setting it at all turns
+    # off glibc's dynamic mmap threshold, so the planner's large temporary arrays are mmap'ed
+    # and page-faulted afresh on every allocation (docs/study.md, Measured): leave it unset
+    with dask.config.set({f"{PRE_SPAWN_ENV}.MALLOC_TRIM_THRESHOLD_": None}):
+        cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, host="127.0.0.1", dashboard_address=None,
+                               silence_logs=logging.ERROR, resources={REALTIME: 1})
     return Client(cluster), cluster
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from study_helpers import ROOT, SCENARIOS
 
-from dockctl.host.errors import InputError
+from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.study.config import load_study
 from dockctl.host.study.results import RESULTS_FILE, read_rows
 from dockctl.host.study.runner import run_study
@@ -145,10 +145,10 @@ def test_cluster_without_realtime_workers_refused_before_any_task(tmp_path: Path
 
     study = load_study(_write(tmp_path))
     out = tmp_path / "out"
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
-                      host="127.0.0.1", dashboard_address=None) as cluster:
-        with pytest.raises(InputError, match="no worker offers the 'realtime' resource"):
-            run_study(study.dock_cells(), out, scheduler=cluster.scheduler_address)
+    with (LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
+                       host="127.0.0.1", dashboard_address=None) as cluster,
+          pytest.raises(InputError, match="no worker offers the 'realtime' resource")):
+        run_study(study.dock_cells(), out, scheduler=cluster.scheduler_address)
     assert read_rows(out / RESULTS_FILE) == []
 
 
@@ -158,17 +158,22 @@ def test_docks_only_study_and_bad_docks_sections(tmp_path: Path) -> None:
     reach = {Path(c.scenario).stem for c in study.dock_cells()}
     assert reach == {f"table5-{n}" for n in range(1, 6)}
     bad = tmp_path / "bad.yaml"
+    exp = SCENARIOS / "table5-2.yaml"
     for docks, message in (
             ("{experiments: [], repeats: 1}", "empty list: no dock experiments"),
-            (f"{{experiments: [{SCENARIOS / 'table5-2.yaml'}], repeats: 0}}", "below the minimum"),
-            (f"{{experiments: [{SCENARIOS / 'table5-2.yaml'}], repeats: 1, speed: 2}}",
-             "docks.speed: unknown key"),
-            (f"{{experiments: [{SCENARIOS / 'table5-2.yaml'}], repeats: 1, select: smoothest}}",
-             "not one of average, fastest")):
+            (f"{{experiments: [{exp}], repeats: 0}}", "below the minimum"),
+            (f"{{experiments: [{exp}], repeats: 1, select: smoothest}}",
+             "not one of average, fastest"),
+            (f"{{experiments: [{exp}], repeats: 1, machine: nowhere.yaml}}", "not found")):
         bad.write_text(f"docks: {docks}\n")
-        proc = subprocess.run([sys.executable, "-m", "dockctl.host", "study", str(bad), "--out",
-                               str(tmp_path / "o")], capture_output=True, text=True, timeout=60,
-                              check=False)
-        assert proc.returncode == 2, proc.stderr
-        assert message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-        assert not (tmp_path / "o").exists()
+        with pytest.raises(ConfigError, match=message):
+            load_study(bad)
+    # through the CLI: one line, exit 2, nothing written
+    bad.write_text(f"docks: {{experiments: [{exp}], repeats: 1, speed: 2}}\n")
+    proc = subprocess.run([sys.executable, "-m", "dockctl.host", "study", str(bad), "--out",
+                           str(tmp_path / "o")], capture_output=True, text=True, timeout=60,
+                          check=False)
+    assert proc.returncode == 2, proc.stderr
+    assert "docks.speed: unknown key" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not (tmp_path / "o").exists()
