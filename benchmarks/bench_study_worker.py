@@ -6,7 +6,7 @@ cell, LC-SSA seed 0 seeding on, population 300 and 40 iterations; ``--iterations
 
 Each mode plans the same cell ``--rounds`` times, modes interleaved round by round so that a
 change of machine load hits them alike, and prints per run the wall time and the process's
-user and system CPU seconds over the plan (``os.times``):
+user and system CPU seconds over the plan (``os.times``) and its minor page faults:
 
 - ``bare``: a fresh ``python`` process, this environment (``plan_cell`` + ``summarise``, one
   BLAS thread, what ``bench_study.py --bare`` times);
@@ -15,8 +15,8 @@ user and system CPU seconds over the plan (``os.times``):
 - ``worker-dask``: a LocalCluster worker (1 worker, 1 thread) with Dask's pre-spawn environment
   as shipped;
 - ``worker``: the study's own LocalCluster (``runner._client``), which leaves the malloc trim
-  threshold alone;
-- ``worker-noprofile``: the study's cluster with the worker's statistical profiler off.
+  threshold alone and turns the worker's statistical profiler off;
+- ``worker-profile``: the study's cluster with the profiler on again (the trim fix alone).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -45,13 +46,27 @@ def timed_plan(cell_dict: dict) -> dict:
     from dockctl.host.study.task import plan_cell, summarise
 
     cell = Cell.from_dict(cell_dict)
+    f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     t0, c0 = time.perf_counter(), os.times()
     with threadpool_limits(limits=1):
         summarise(plan_cell(cell))
     c1 = os.times()
     return {"wall_s": time.perf_counter() - t0, "user_s": c1.user - c0.user,
             "sys_s": c1.system - c0.system, "pid": os.getpid(),
-            "trim": os.environ.get("MALLOC_TRIM_THRESHOLD_")}
+            "minor_faults": resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0,
+            "trim": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+            "profile": _profiler_on()}
+
+
+def _profiler_on() -> bool | None:
+    try:
+        import dask
+        from distributed import get_worker
+
+        get_worker()
+    except (ImportError, ValueError):
+        return None  # not in a worker
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
 
 
 def _bare(cell: dict, env_extra: dict) -> dict:
@@ -71,28 +86,31 @@ def _worker(cell: dict, mode: str) -> dict:
 
     from dockctl.host.study import runner
 
-    settings = {}
-    if mode == "worker-noprofile":
-        settings["distributed.worker.profile.enabled"] = False
-    with dask.config.set(settings):
-        if mode == "worker-dask":
+    saved = dict(os.environ)
+    if mode == "worker":
+        client, cluster = runner._client(None, 1)
+    else:  # Dask's own settings, or the study's trim fix with the profiler left on
+        settings = ({} if mode == "worker-dask"
+                    else {f"{runner.PRE_SPAWN_ENV}.MALLOC_TRIM_THRESHOLD_": None})
+        with dask.config.set(settings):
             cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                    host="127.0.0.1", dashboard_address=None)
-            client = Client(cluster)
-        else:
-            client, cluster = runner._client(None, 1)
-        try:
-            return client.submit(timed_plan, cell, pure=False).result()
-        finally:
-            client.close()
-            cluster.close()
+        client = Client(cluster)
+    # the nanny writes its pre-spawn environment into this process's os.environ too
+    os.environ.clear()
+    os.environ.update(saved)
+    try:
+        return client.submit(timed_plan, cell, pure=False).result()
+    finally:
+        client.close()
+        cluster.close()
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--iterations", type=int, default=40)
     ap.add_argument("--rounds", type=int, default=2)
-    ap.add_argument("--modes", default="bare,bare-trim,worker-dask,worker,worker-noprofile")
+    ap.add_argument("--modes", default="bare,bare-trim,worker-dask,worker,worker-profile")
     args = ap.parse_args()
     study = with_overrides(load_study(ROOT / "configs" / "studies" / "paper.yaml"),
                            parse_seeds("0-0"), None, args.iterations)
@@ -104,7 +122,8 @@ def main() -> None:
             res = (_bare(cell, TRIM if mode == "bare-trim" else {}) if mode.startswith("bare")
                    else _worker(cell, mode))
             print(f"round {r} {mode:17s} wall {res['wall_s']:6.2f} s  user {res['user_s']:6.2f} s"
-                  f"  sys {res['sys_s']:6.2f} s  (MALLOC_TRIM_THRESHOLD_={res['trim']}); load "
+                  f"  sys {res['sys_s']:6.2f} s  minor faults {res['minor_faults']:8d}  (MALLOC_TRIM_THRESHOLD_={res['trim']}, profiler "
+                  f"{res['profile']}); load "
                   f"{os.getloadavg()[0]:.2f}", flush=True)
 
 

@@ -85,8 +85,10 @@ def _client(scheduler: str | None, n_workers: int | None):
 
     # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in every worker; setting it at all turns
     # off glibc's dynamic mmap threshold, so the planner's large temporary arrays are mmap'ed
-    # and page-faulted afresh on every allocation (docs/study.md, Measured): leave it unset
-    with dask.config.set({f"{PRE_SPAWN_ENV}.MALLOC_TRIM_THRESHOLD_": None}):
+    # and page-faulted afresh on every allocation (docs/study.md, Measured): leave it unset.
+    # The workers' statistical profiler feeds only the dashboard, which is off: off too.
+    with dask.config.set({f"{PRE_SPAWN_ENV}.MALLOC_TRIM_THRESHOLD_": None,
+                          "distributed.worker.profile.enabled": False}):
         cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
                                processes=True, host="127.0.0.1", dashboard_address=None,
                                silence_logs=logging.ERROR, resources={REALTIME: 1})
