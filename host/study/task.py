@@ -61,14 +61,17 @@ def summarise(result) -> dict:
 
 def run_cell(cell_dict: dict) -> dict:
     """The Dask task: plan one cell with one BLAS thread; returns the row's ``result`` part
-    plus where and how long it ran. Exceptions propagate (the runner records them)."""
+    plus where and how long it ran (wall and the worker process's CPU seconds). Exceptions propagate (the runner records them)."""
     from threadpoolctl import threadpool_limits
 
     cell = Cell.from_dict(cell_dict)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), os.times()
     with threadpool_limits(limits=1):
         result = plan_cell(cell)
         summary = summarise(result)
+    end = os.times()
     return {"result": summary, "task_wall_s": time.perf_counter() - start,
+            # the worker process's CPU over the task (its other threads' too: a few %)
+            "task_cpu_s": (end.user - cpu.user) + (end.system - cpu.system),
             "worker": f"{socket.gethostname()}:{os.getpid()}",
             "scenario_name": Path(cell.scenario).stem}

@@ -85,7 +85,7 @@ def test_failed_cell_recorded_others_finish_and_report_renders(tmp_path: Path) -
         assert res["selected"]["T_total_s"] <= 30.0 and res["selected"]["jerk_max"] <= 9.0
         assert set(res["extremes"]) == {"fastest", "smoothest", "easiest"}
         assert res["extremes"]["fastest"]["T_total_s"] == min(p[0] for p in res["pareto"])
-        assert r["task_wall_s"] > 0
+        assert r["task_wall_s"] > 0 and 0 < r["task_cpu_s"] < 4 * r["task_wall_s"]
     report = write_report(study, out, command=f"dockctl study {study_path} --out {out}")
     text = report.read_text()
     for needle in ("Table 2", "Table 3", "Wilcoxon", "hypervolume", "Fig. 4", "Fig. 6",
