@@ -34,6 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--repeats", metavar="N", help="override the docks' repeats")
     p.add_argument("--plans-only", action="store_true",
                    help="plans only: skip the study's dock tasks")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="run the tasks recorded as failed again (a dock aborted by the load)")
     p.add_argument("--no-report", action="store_true", help="do not write DIR/report.md")
     p.set_defaults(func=run_study_command)
 
@@ -82,7 +84,7 @@ def run_study_command(args: argparse.Namespace) -> int:
     if not cells:
         raise InputError(f"{args.study}: --plans-only and the study has no plans: nothing to run")
     logging.getLogger("distributed").setLevel(logging.WARNING)
-    run = _run_with_progress(cells, out, args.scheduler, workers)
+    run = _run_with_progress(cells, out, args.scheduler, workers, args.retry_failed)
     report = None
     if not args.no_report:
         from dockctl.host.study.report import write_report
@@ -96,7 +98,8 @@ def run_study_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_with_progress(cells, out: Path, scheduler: str | None, workers: int | None):
+def _run_with_progress(cells, out: Path, scheduler: str | None, workers: int | None,
+                       retry_failed: bool = False):
     from dockctl.host.study.runner import run_study
     from rich.console import Console
     from rich.progress import (
@@ -119,4 +122,5 @@ def _run_with_progress(cells, out: Path, scheduler: str | None, workers: int | N
         def tick(done: int, failed: int, total: int) -> None:
             bar.update(task, completed=done + failed, failed=failed)
 
-        return run_study(cells, out, scheduler=scheduler, n_workers=workers, progress=tick)
+        return run_study(cells, out, scheduler=scheduler, n_workers=workers, progress=tick,
+                         retry_failed=retry_failed)

@@ -71,7 +71,7 @@ def dock_command(cell: DockCell, recording: Path) -> list[str]:
 
 def _last_line(text: str) -> str:
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
-    return lines[-1] if lines else ""
+    return lines[-1].removeprefix("dockctl dock: ") if lines else ""
 
 
 def run_dock_cell(cell_dict: dict, out_dir: str) -> dict:

@@ -109,7 +109,8 @@ def _check_realtime(workers: dict, scheduler: str | None) -> None:
 
 
 def run_study(cells: list[Cell | DockCell], out_dir: Path, scheduler: str | None = None,
-              n_workers: int | None = None, progress: ProgressFn | None = None) -> StudyRun:
+              n_workers: int | None = None, progress: ProgressFn | None = None,
+              retry_failed: bool = False) -> StudyRun:
     """Run every cell not yet in ``out_dir/results.jsonl`` and append its row.
 
     Args:
@@ -118,6 +119,7 @@ def run_study(cells: list[Cell | DockCell], out_dir: Path, scheduler: str | None
         scheduler: address of an existing Dask scheduler, or None for a LocalCluster.
         n_workers: LocalCluster workers (default: every core).
         progress: called after each recorded task.
+        retry_failed: run the tasks recorded as failed again (their new row wins).
     """
     import time
 
@@ -127,7 +129,8 @@ def run_study(cells: list[Cell | DockCell], out_dir: Path, scheduler: str | None
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / RESULTS_FILE
     drop_torn_tail(path)
-    recorded = {row["task"] for row in read_rows(path)}
+    recorded = {row["task"] for row in read_rows(path)
+                if not (retry_failed and row["status"] == "failed")}
     todo = [c for c in cells if c.task_id not in recorded]
     skipped = len(cells) - len(todo)
     done = failed = refused = 0

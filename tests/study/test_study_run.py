@@ -74,7 +74,16 @@ def test_failed_cell_recorded_others_finish_and_report_renders(tmp_path: Path) -
                       host="127.0.0.1", dashboard_address=None) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         run = run_study(study.cells(), out, scheduler=cluster.scheduler_address)
-    assert (run.total, run.done, run.failed) == (8, 4, 4)
+        assert (run.total, run.done, run.failed) == (8, 4, 4)
+        # --retry-failed runs exactly the failed ones again (and they fail again)
+        before = (out / RESULTS_FILE).read_text()
+        again = run_study(study.cells(), out, scheduler=cluster.scheduler_address,
+                          retry_failed=True)
+    assert (again.skipped, again.done, again.failed) == (4, 0, 4)
+    added = (out / RESULTS_FILE).read_text().removeprefix(before).splitlines()
+    assert sorted(json.loads(line)["task"] for line in added) == sorted(
+        json.loads(line)["task"] for line in before.splitlines()
+        if json.loads(line)["status"] == "failed")
     rows = read_rows(out / RESULTS_FILE)
     failed = [r for r in rows if r["status"] == "failed"]
     assert {r["cell"]["t_max_s"] for r in failed} == {3.0}
