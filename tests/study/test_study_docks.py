@@ -25,23 +25,12 @@ frame: paper
 start_pose: [478.795, 143.29, 1215.0, 1.11, 3.625, 5.1]
 goal_pose: [479.795, 144.29, 1215.5, 1.21, 3.625, 5.2]
 """
-# the watchdogs' limits widened for a shared test machine (other jobs run beside the tests)
-RELAXED = {"heartbeat_timeout_periods: 3": "heartbeat_timeout_periods: 10",
-           "host_heartbeat_timeout_s: 0.25": "host_heartbeat_timeout_s: 2.0",
-           "feedback_timeout_s: 0.25": "feedback_timeout_s: 2.0"}
-
-
 def _write(tmp: Path, repeats: int = 2) -> Path:
     (tmp / "tiny.yaml").write_text(TINY)
     # the shipped paper-model drives, powered up next to their home switches: homing is short
     drives = (CONFIGS / "studies" / "virtual-drives-paper-model.yaml").read_text()
     drives = re.sub(r"initial_position_(mm|deg): [-0-9.]+", r"initial_position_\1: 0.2", drives)
     (tmp / "drives.yaml").write_text(drives)
-    machine = (CONFIGS / "machine.yaml").read_text()
-    for old, new in RELAXED.items():
-        assert old in machine, old
-        machine = machine.replace(old, new)
-    (tmp / "machine.yaml").write_text(machine)
     study = tmp / "docks.yaml"
     study.write_text(f"""name: docks
 scenarios: [{SCENARIOS / 'demo.yaml'}]
@@ -53,7 +42,7 @@ docks:
   experiments: [tiny.yaml, {SCENARIOS / 'table5-1.yaml'}]
   mechanisms: [{CONFIGS / 'mechanism-paper-model.yaml'}]
   drive_config: drives.yaml
-  machine: machine.yaml
+  machine: {CONFIGS / 'studies' / 'machine-shared-host.yaml'}
   repeats: {repeats}
   population: 8
   iterations: 2
