@@ -122,13 +122,17 @@ def table5_section(lines: list[str], rows: list[dict], fig_dir: Path, figures_re
               "it). Mean and sample standard deviation over repeats.", ""]
     all_times = _summary_table(lines, groups)
     overall = _mean_sd(all_times) if all_times else "—"
-    lines += ["", f"All docks: {overall} s over {len(all_times)} docks; the paper: "
+    lines += ["", f"All docks: {overall} s over {len(all_times)} dock(s); the paper: "
               f"{paper.TABLE5_MEAN_S} s mean over its five experiments."]
     _per_joint_table(lines, groups)
-    lines += ["", "Reproduce one dock (the first repeat of each experiment):", ""]
+    lines += ["", "Reproduce one dock of each experiment that ran (its first docked repeat):", ""]
     for rows_ in groups.values():
-        cell = DockCell.from_dict(rows_[0]["cell"])
-        rec = (rows_[0].get("result") or {}).get("recording", "FILE.mcap")
+        ran = [r for r in rows_ if r["status"] != "refused"]
+        if not ran:
+            continue
+        first = next((r for r in ran if r["status"] == "ok"), ran[0])
+        cell = DockCell.from_dict(first["cell"])
+        rec = (first.get("result") or {}).get("recording", "FILE.mcap")
         lines.append(f"- `{shlex.join(['dockctl', *dock_command(cell, Path(rec))])}`")
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
