@@ -104,7 +104,8 @@ def run_dock_cell(cell_dict: dict, out_dir: str) -> dict:
         wall = time.perf_counter() - start
     if proc.returncode != 0:
         what = EXIT_NAMES.get(proc.returncode, f"exit code {proc.returncode}")
-        raise DockFailed(f"dock {what}: {_last_line(proc.stderr) or 'no message'}")
+        raise DockFailed(f"exit {proc.returncode} ({what}): "
+                         f"{_last_line(proc.stderr) or 'no message'}")
     try:
         summary = json.loads(_last_line(proc.stdout))
     except ValueError as err:
