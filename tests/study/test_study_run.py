@@ -74,7 +74,16 @@ def test_failed_cell_recorded_others_finish_and_report_renders(tmp_path: Path) -
                       host="127.0.0.1", dashboard_address=None) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         run = run_study(study.cells(), out, scheduler=cluster.scheduler_address)
-    assert (run.total, run.done, run.failed) == (8, 4, 4)
+        assert (run.total, run.done, run.failed) == (8, 4, 4)
+        # --retry-failed runs exactly the failed ones again (and they fail again)
+        before = (out / RESULTS_FILE).read_text()
+        again = run_study(study.cells(), out, scheduler=cluster.scheduler_address,
+                          retry_failed=True)
+    assert (again.skipped, again.done, again.failed) == (4, 0, 4)
+    added = (out / RESULTS_FILE).read_text().removeprefix(before).splitlines()
+    assert sorted(json.loads(line)["task"] for line in added) == sorted(
+        json.loads(line)["task"] for line in before.splitlines()
+        if json.loads(line)["status"] == "failed")
     rows = read_rows(out / RESULTS_FILE)
     failed = [r for r in rows if r["status"] == "failed"]
     assert {r["cell"]["t_max_s"] for r in failed} == {3.0}
@@ -85,11 +94,11 @@ def test_failed_cell_recorded_others_finish_and_report_renders(tmp_path: Path) -
         assert res["selected"]["T_total_s"] <= 30.0 and res["selected"]["jerk_max"] <= 9.0
         assert set(res["extremes"]) == {"fastest", "smoothest", "easiest"}
         assert res["extremes"]["fastest"]["T_total_s"] == min(p[0] for p in res["pareto"])
-        assert r["task_wall_s"] > 0
+        assert r["task_wall_s"] > 0 and 0 < r["task_cpu_s"] < 4 * r["task_wall_s"]
     report = write_report(study, out, command=f"dockctl study {study_path} --out {out}")
     text = report.read_text()
     for needle in ("Table 2", "Table 3", "Wilcoxon", "hypervolume", "Fig. 4", "Fig. 6",
-                   "cannot be true: 86.6 mm/s³ is 9.6×", "Failed tasks", "4 ok, 4 failed",
+                   "cannot be true: 86.6 mm/s³ is 9.6×", "Failed tasks", "4 plans ok, 4 plans failed",
                    f"dockctl study {study_path}", "dockctl plan --scenario"):
         assert needle in text, needle
     figures = sorted(p.name for p in (out / "figures").iterdir())
