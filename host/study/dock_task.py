@@ -99,8 +99,10 @@ def run_dock_cell(cell_dict: dict, out_dir: str) -> dict:
         started_unix_s = time.time()
         start = time.perf_counter()
         command = [sys.executable, "-m", "dockctl.host", *dock_command(cell, recording)]
+        # a session of its own: the dock raises its session's autogroup with its nice
+        # (host/executor/priority.py), which must not raise the study's workers with it
         proc = subprocess.run(command, capture_output=True, text=True, timeout=DOCK_TIMEOUT_S,
-                              check=False, stdin=subprocess.DEVNULL)
+                              check=False, stdin=subprocess.DEVNULL, start_new_session=True)
         wall = time.perf_counter() - start
     if proc.returncode != 0:
         what = EXIT_NAMES.get(proc.returncode, f"exit code {proc.returncode}")

@@ -42,7 +42,6 @@ docks:
   experiments: [tiny.yaml, {SCENARIOS / 'table5-1.yaml'}]
   mechanisms: [{CONFIGS / 'mechanism-paper-model.yaml'}]
   drive_config: drives.yaml
-  machine: {CONFIGS / 'studies' / 'machine-shared-host.yaml'}
   repeats: {repeats}
   population: 8
   iterations: 2
