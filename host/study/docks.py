@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from dockctl.host.errors import ReachError
-from dockctl.host.planning._yaml import Section
+from dockctl.host.configuration.yaml_files import Section
 
 DOCK_ALGORITHMS = ("lcssa", "ssa", "nsga2")
 DOCK_SELECT = ("average", "fastest")

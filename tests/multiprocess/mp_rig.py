@@ -261,12 +261,15 @@ class VirtualAxes:
         self.touched = False  # a dockctl command has talked to these drives (reset before use)
         self.starts = 0
 
-    def ensure(self) -> VirtualAxes:
+    def ensure(self, keep_port: bool = False) -> VirtualAxes:
+        """The drive process running; a new one (un-homed) if it is not, on a fresh silent
+        port, or with ``keep_port`` on the same one (a power cycle of the same bus)."""
         if self.proc is not None and self.proc.poll() is None:
             return self
         if self.proc is not None:
             self.proc.close()
-        self.port = unique_port()
+        if not (keep_port and self.port is not None):
+            self.port = unique_port()
         self.homed = False
         self.touched = False
         self.starts += 1

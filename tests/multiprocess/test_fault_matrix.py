@@ -12,7 +12,10 @@ directory, and with ``DOCKCTL_FAULT_TABLE=FILE`` appended to FILE as well (the t
 docs/reliability.md is made from it).
 
 Marked ``faults``: not in the default suite; ``.ci/run`` runs it as its own set
-(``pytest -m faults``).
+(``pytest -m faults``). With ``DOCKCTL_FAULT_LOAD=1`` the whole matrix runs beside the load
+the product is designed for, each program in a session of its own as if from other
+terminals: three CPU hogs, a passive bus logger (``python -m can.logger``) on the drives' bus and
+``dockctl status`` every 2 s.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -27,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from dockctl.host.planning import load_mechanism
+from dockctl.host.transport.bus import LOCAL_GROUP
 from dockctl.host.recording import read_recording
 from fault_rig import (
     ENCODER_GLITCH,
@@ -147,6 +153,30 @@ def mech():
     return load_mechanism()
 
 
+@pytest.fixture(scope="module", autouse=True)
+def design_load(axes, module_dir):
+    """The design load beside the whole matrix when ``DOCKCTL_FAULT_LOAD=1`` (else nothing)."""
+    if os.environ.get("DOCKCTL_FAULT_LOAD") != "1":
+        yield
+        return
+    axes.ensure()
+    port = str(axes.port)
+    status = [sys.executable, "-m", "dockctl.host", "status", *bus_args(axes.port)]
+    progs = [[sys.executable, "-c", "while True: pass"]] * 3 + [
+        [sys.executable, "-m", "can.logger", "-i", "udp_multicast", "-c", LOCAL_GROUP,
+         "--bus-kwargs", f"port={port}", "-f", str(module_dir / "bus-logger.log")],
+        [sys.executable, "-c", "import subprocess, time\nwhile True:\n"
+         f"    subprocess.run({status!r}, capture_output=True)\n    time.sleep(2)\n"]]
+    procs = [subprocess.Popen(a, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True) for a in progs]
+    try:
+        yield
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait(10)
+
+
 @pytest.fixture(scope="module")
 def table(module_dir):
     path = module_dir / "fault-matrix.jsonl"
@@ -207,7 +237,7 @@ def _repair(row: Row, axes) -> None:
     if row.fault in ("drive muted", "drives killed"):
         axes.close()
         axes.proc = None
-        axes.ensure()
+        axes.ensure(keep_port=True)
         return
     if axes.proc.poll() is None:
         clear_all(axes.port)
@@ -314,13 +344,12 @@ def test_fault(row: Row, axes, mech, module_dir, table):
     name = f"{row.fault}-{row.phase}".replace(" ", "_").replace("/", "")
     res = Result(row.fault, row.phase, load=round(os.getloadavg()[0], 1))
     table.append(res)
-    axes.ensure()
+    axes.ensure(keep_port=True)
     try:
         _run_row(row, axes, mech, module_dir, name, res)
     except BaseException:
-        # whatever failed, the next row starts on fresh, fault-free drives
+        # whatever failed, the next row starts on fresh, fault-free drives (same bus)
         axes.close()
-        axes.proc = None
         raise
 
 
