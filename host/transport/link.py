@@ -70,6 +70,9 @@ class CanLink(canopen.Network):
         self.clock = BusClock()
         self.receive_error: Exception | None = None
         self.foreign_master: ForeignMaster | None = None
+        self.malformed_dropped = 0  # drive COB-IDs with a length no drive sends
+        self._malformed_ids: set[int] = set()
+        self.handler_errors = 0  # frames whose handler raised (logged; the thread goes on)
         self.echoes_dropped = 0
         self._sent: dict[tuple[int, bytes], int] = {}
         self._sent_lock = threading.Lock()
@@ -130,6 +133,11 @@ class CanLink(canopen.Network):
             logger.warning("bus shutdown: %s", err)
 
 
+#: COB-ID function (id >> 7) of a drive-produced frame -> its length (docs/protocol.md §2):
+#: EMCY, TPDO1, TPDO2, TPDO3, SDO response, heartbeat
+_DRIVE_FRAME_LENGTHS = {0x1: 8, 0x3: 8, 0x5: 5, 0x7: 8, 0xB: 8, 0xE: 1}
+
+
 class _ReceiveListener(can.Listener):
     """The only listener on the notifier: bus time, own echoes, taps, then python-canopen."""
 
@@ -154,7 +162,21 @@ class _ReceiveListener(can.Listener):
                 logger.warning("another master on the bus: %s", MASTER_IDS[can_id])
         for tap in link._taps:
             tap(msg, "rx")
-        link.notify(can_id, msg.data, frame_s)
+        want = _DRIVE_FRAME_LENGTHS.get(can_id >> 7)
+        if want is not None and can_id & 0x7F and len(msg.data) != want:
+            # a frame no drive of this protocol sends (docs/protocol.md §2): recorded above,
+            # never handed on (python-canopen's handlers would raise on it in this thread)
+            link.malformed_dropped += 1
+            if link.malformed_dropped == 1 or can_id not in link._malformed_ids:
+                link._malformed_ids.add(can_id)
+                logger.warning("dropped a frame of wrong length: 0x%03X with %d bytes "
+                               "(%d expected)", can_id, len(msg.data), want)
+            return
+        try:
+            link.notify(can_id, msg.data, frame_s)
+        except Exception as err:  # noqa: BLE001 - the receive thread must survive any frame
+            link.handler_errors += 1
+            logger.warning("frame 0x%03X not handled: %s: %s", can_id, type(err).__name__, err)
 
     def on_error(self, exc: Exception) -> None:  # pragma: no cover - bus failure path
         # The heartbeat monitor turns a dead bus into an E-STOP; here we only record why.

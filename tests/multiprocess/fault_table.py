@@ -25,7 +25,9 @@ def main(path: str) -> int:
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         reason = (r["reason"] or "–").replace("|", "/")
-        if reason.startswith("dockctl "):
+        if r["rc"] == 0:
+            reason = "completed, nothing stopped"
+        elif reason.startswith("dockctl "):
             reason = reason.split(": ", 1)[-1]
         extra = r.get("extra", {})
         if "second_rc" in extra:
