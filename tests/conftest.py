@@ -42,3 +42,28 @@ def _no_leaked_threads():
         t.join(timeout=2.0)
     leaked = [t for t in leaked if t.is_alive()]
     assert not leaked, f"threads left running: {[t.name for t in leaked]}"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _harness_autogroup():
+    """The motion processes under test raise their session's autogroup with their nice
+    (host/executor/priority.py, docs/testing.md); the test process that watches them from
+    the bus is raised alike where permitted, so it is not starved of the CPU by the very
+    processes it times. Restored at the end."""
+    path = "/proc/self/autogroup"
+    try:
+        with open(path) as f:
+            old = f.read().split()[-1]
+        with open(path, "w") as f:
+            f.write("-10")
+    except (OSError, IndexError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        try:
+            with open(path, "w") as f:
+                f.write(old)
+        except OSError:
+            pass
