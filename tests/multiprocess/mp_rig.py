@@ -307,12 +307,13 @@ class Heard:
                 out[n - 1] = rows[-1][1]
         return out
 
-    def position_span(self) -> np.ndarray:
-        """Per joint max - min of the positions heard (NaN where none came)."""
+    def position_span(self, after_s: float = -np.inf) -> np.ndarray:
+        """Per joint max - min of the positions heard later than ``after_s`` (time.monotonic
+        clock; NaN where none came)."""
         out = np.full(8, np.nan)
         for n, rows in self.positions.items():
-            if 1 <= n <= 8 and rows:
-                p = [r[1] for r in rows]
+            p = [pos for t, pos in rows if t > after_s]
+            if 1 <= n <= 8 and p:
                 out[n - 1] = max(p) - min(p)
         return out
 
@@ -328,12 +329,17 @@ class Listener:
         bus = open_bus(self.port)
         try:
             end = time.monotonic() + window_s
+            wall_to_monotonic_s = time.monotonic() - time.time()
             while (left := end - time.monotonic()) > 0:
                 msg = bus.recv(left)
                 if msg is None:
                     break
                 heard.frames += 1
-                cid, data, now = msg.arbitration_id, bytes(msg.data), time.monotonic()
+                # the frame's socket timestamp (wall clock) on the monotonic clock of
+                # Proc.signal(): when the frame arrived, not when this loop got to it
+                now = (msg.timestamp + wall_to_monotonic_s if msg.timestamp
+                       else time.monotonic())
+                cid, data = msg.arbitration_id, bytes(msg.data)
                 try:
                     if 0x181 <= cid <= 0x188:
                         fb = FeedbackPdo.decode(cid, data)

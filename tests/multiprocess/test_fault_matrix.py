@@ -198,6 +198,7 @@ class Applied:
         self.flood = None
         self.second: Proc | None = None
         self.killed_host = False
+        self.t_kill_s = 0.0  # time.monotonic() of the SIGKILL
 
     def end(self) -> None:
         if self.flood is not None:
@@ -217,7 +218,7 @@ def apply(row: Row, axes, b: Proc | None, out: Path, name: str) -> Applied:
         time.sleep(pause_s)
         b.signal(signal.SIGCONT)
     elif fault == "host killed":
-        b.signal(signal.SIGKILL)
+        a.t_kill_s = b.signal(signal.SIGKILL)
         a.killed_host = True
     elif fault == "second dock":
         a.second = dockctl(["dock", "--goal", "480,144,1216,0,0,0", *PLAN, *bus_args(axes.port),
@@ -372,9 +373,12 @@ def _run_row(row: Row, axes, mech, module_dir: Path, name: str, res: Result) -> 
         res.extra["second_rc"] = second_rc
         res.extra["second"] = (second[1].strip().splitlines() or [""])[-1]
     if a.killed_host:
-        heard = Listener(axes.port).collect(1.5)
+        # the drives stop by themselves: host heartbeat timeout (250 ms), then the quick stop
+        # from search speed; judged on the frames of the last second of the window
+        heard = Listener(axes.port).collect(max(0.2, a.t_kill_s + 2.2 - time.monotonic()))
+        late = heard.position_span(after_s=a.t_kill_s + 1.2)
         res.extra["drives_still_after_kill"] = bool(
-            np.nan_to_num(heard.position_span())[LINEAR].max() <= STILL_MM)
+            not np.isnan(late[LINEAR]).any() and late[LINEAR].max() <= STILL_MM)
     _recover(row, axes, mech, module_dir, name, res)
     print(json.dumps(asdict(res)))
     assert "Traceback" not in stderr, stderr
