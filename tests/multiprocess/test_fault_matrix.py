@@ -257,32 +257,35 @@ def _read(path: Path):
     return read_recording(path) if path.exists() else None
 
 
+def _fault_while(b: Proc, ready, row, axes, out: Path, name: str):
+    """Waits for ``ready(b)``, applies the fault to the running command ``b`` and waits for it
+    to end: (exit code, its stderr, the fault applied)."""
+    try:
+        ready(b)
+        a = apply(row, axes, b, out, name)
+        rc = b.wait(90)
+        a.end()
+        return rc, b.stderr, a
+    finally:
+        b.close()
+
+
 def _during_homing(row, axes, out, name, res: Result):
     prepare(axes, out, name)
     rec_path = out / f"{name}.mcap"
     b = dockctl(["home", *bus_args(axes.port), "--record", str(rec_path)], out, f"{name}-B")
-    try:
+
+    def homing_started(b: Proc) -> None:
         b.wait_for_stderr("homing J1, J5", 60.0)
         time.sleep(0.3)
-        a = apply(row, axes, b, out, name)
-        rc = b.wait(90)
-        a.end()
-        stderr = b.stderr
-    finally:
-        b.close()
+
+    rc, stderr, a = _fault_while(b, homing_started, row, axes, out, name)
     return rc, stderr, rec_path, a
 
 
 def _during_streaming(row, axes, mech, out, name, res: Result):
     b, rec_path, _goal = start_long_dock(axes, mech, out, name)
-    try:
-        wait_until_moving(axes, b)
-        a = apply(row, axes, b, out, name)
-        rc = b.wait(90)
-        a.end()
-        stderr = b.stderr
-    finally:
-        b.close()
+    rc, stderr, a = _fault_while(b, lambda b: wait_until_moving(axes, b), row, axes, out, name)
     return rc, stderr, rec_path, a
 
 
