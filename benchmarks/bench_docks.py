@@ -36,10 +36,12 @@ import numpy as np
 from dockctl.host.recording import read_recording
 
 GROUP = "ff11:7079:7468:6f6e:6465:6d6f:6d63:6173"
-GOAL = "480,144,1216,0,0.1,0"
-#: the other goal of every second dock: the zero pose across processes (the drives stay where
-#: the last dock left them), a second goal embedded (fresh drives start at the zero pose)
-BACK_CROSS, BACK_EMBEDDED = "478,143,1215,0,0,0", "476,142,1214,0,-0.1,0"
+#: every dock homes first (``--home``), so each starts at the zero pose (478, 143, 1215, 0, 0, 0);
+#: the docks alternate between two goals, neither of them that pose
+GOALS = ("480,144,1216,0,0.1,0", "476,142,1214,0,-0.1,0")
+#: --estop: zero pose +- (40, 12, 6) mm, a move of about 6 s, so the e-stop 2 s after "docking:"
+#: comes mid-move
+ESTOP_GOALS = ("518,155,1221,0,0,0", "438,131,1209,0,0,0")
 PLAN = ["--select", "fastest", "--population", "30", "--iterations", "20"]
 
 
@@ -114,10 +116,29 @@ def _health(path: Path) -> dict:
 
 
 def _estop_latencies(rec_path: Path) -> list[float]:
+    """E-stop latencies in one dock's recording, ms: those the dock timed itself (its own e-stop
+    frame to the last drive's EMCY 0x9000), and for an e-stop another process sent, the same
+    span read from the recorded frames (bus stamps of the dock's socket): the first
+    ``000#80..`` frame received to the last node's first EMCY 0x9000 after it."""
     rec = read_recording(rec_path)
-    return [float(e.fields["latency_ms"]) for e in rec.events if e.kind == "estop"
-            and e.reason.startswith("all drives stopped")
-            and (e.fields or {}).get("latency_ms") is not None]
+    own = [float(e.fields["latency_ms"]) for e in rec.events if e.kind == "estop"
+           and e.reason.startswith("all drives stopped")
+           and (e.fields or {}).get("latency_ms") is not None]
+    if own:
+        return own
+    frames = [f for f in rec.can_frames if f.bus_time_s]
+    t_estop = next((f.bus_time_s for f in frames if f.arbitration_id == 0x000
+                    and f.direction.value == "rx" and f.data[:1] == b"\x80"), None)
+    if t_estop is None:
+        return []
+    first: dict[int, float] = {}
+    for f in frames:
+        if (0x81 <= f.arbitration_id <= 0x88 and f.bus_time_s >= t_estop
+                and f.data[:2] == b"\x00\x90"):
+            first.setdefault(f.arbitration_id, f.bus_time_s)
+    if len(first) < 8:
+        return []
+    return [1000.0 * (max(first.values()) - t_estop)]
 
 
 def _dock_with_estop(bus: list[str], goal: str, rec: Path, out: Path, k: int) -> dict:
@@ -162,7 +183,7 @@ def run(docks: int, cross: bool, load: bool, estop: bool = False) -> dict:
     try:
         for k in range(docks):
             rec = out / f"dock{k}.mcap"
-            goal = GOAL if k % 2 == 0 else (BACK_CROSS if cross else BACK_EMBEDDED)
+            goal = (ESTOP_GOALS if estop else GOALS)[k % 2]
             t0 = time.monotonic()
             if estop:
                 row = {"dock": k, **_dock_with_estop(bus, goal, rec, out, k),
