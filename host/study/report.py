@@ -101,6 +101,19 @@ def _table2(lines: list[str], by: dict, seedings: list[str]) -> None:
                              + f" | {ref} |")
 
 
+def _pareto_counts(rows: list[dict]) -> str:
+    """The archived Pareto points over seeds; where the archive was full, the count is its cap,
+    not the front's size, and the cell says so."""
+    sizes = [r["result"]["pareto_size"] for r in rows]
+    caps = [r["cell"].get("archive_size") or 0 for r in rows]
+    full = sum(1 for n, cap in zip(sizes, caps) if cap and n >= cap)
+    text = _stat(sizes)
+    if full:
+        text += (f"; the archive was full (cap {max(caps)}) in {full} of {len(rows)} runs: "
+                 "the front holds at least that many")
+    return text
+
+
 def _table3(lines: list[str], by: dict, seedings: list[str]) -> None:
     lines += ["", "### Table 3: the selected (average-optimal) point, and the Pareto counts", "",
               "| algorithm | seeding | T_total s | jerk_max mm/s³ | n_act | Pareto points | "
@@ -111,7 +124,7 @@ def _table3(lines: list[str], by: dict, seedings: list[str]) -> None:
             if not rows:
                 continue
             cols = [_stat([r["result"]["selected"][o] for r in rows]) for o in OBJ]
-            count = _stat([r["result"]["pareto_size"] for r in rows])
+            count = _pareto_counts(rows)
             ref = ""
             if algo in paper.TABLE3:
                 t, j, n = paper.TABLE3[algo]
