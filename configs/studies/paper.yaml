@@ -2,9 +2,9 @@
 # the paper scenario (its frame) with the paper's planner model, at the paper's budget, the
 # archive bounded at 500, far above the paper's Pareto counts of 79 and 52 (unbounded, 0, is
 # impractical at this budget: docs/study.md), with our
-# ruckig-fitted seeding on and off, over 20 seeds. About 2 x 2 x 20 = 80 plans: roughly two CPU
-# hours on this 2-core machine (docs/study.md); --seeds 0-1 --population 30 --iterations 20 for
-# a look in a minute.
+# ruckig-fitted seeding on and off, over 20 seeds. 2 x 2 x 20 = 80 plans: about 10 CPU minutes,
+# 5.3 min of wall on this 2-core machine with 2 workers (docs/study.md); --seeds 0-1
+# --population 30 --iterations 20 for a look in seconds.
 name: paper replication (Tables 2-3, Figs. 4 and 6)
 scenarios: [../scenarios/paper.yaml]
 mechanisms: [../mechanism-paper-model.yaml]
