@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 from dockctl.host.recording import read_recording
+from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol.frames import Emcy
 
 GROUP = "ff11:7079:7468:6f6e:6465:6d6f:6d63:6173"
 #: every dock homes first (``--home``), so each starts at the zero pose (478, 143, 1215, 0, 0, 0);
@@ -133,9 +135,9 @@ def _estop_latencies(rec_path: Path) -> list[float]:
         return []
     first: dict[int, float] = {}
     for f in frames:
-        if (0x81 <= f.arbitration_id <= 0x88 and f.bus_time_s >= t_estop
-                and f.data[:2] == b"\x00\x90"):
-            first.setdefault(f.arbitration_id, f.bus_time_s)
+        if 0x81 <= f.arbitration_id <= 0x88 and f.bus_time_s >= t_estop and f.dlc == 8:
+            if Emcy.decode(f.arbitration_id, f.data).code == EmcyCode.NETWORK_ESTOP:
+                first.setdefault(f.arbitration_id, f.bus_time_s)
     if len(first) < 8:
         return []
     return [1000.0 * (max(first.values()) - t_estop)]
