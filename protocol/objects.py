@@ -136,6 +136,11 @@ FI_ENCODER_GLITCH_COUNTS = 5  # INTEGER32 write: one jump of the feedback by thi
 FI_LIMIT_SWITCH_TRIP = 6  # UNSIGNED8 bit0 negative, bit1 positive switch forced active
 FI_MUTE = 7  # UNSIGNED8 1: stop answering anything (restored only by the Python API)
 FI_CRASH = 8  # UNSIGNED8 1: the simulator's drive loop crashes (its process must end)
+ESTOP_LATCH = 0x2060  # RECORD: the last abort-connection event, kept until the host clears it
+ESTOP_LATCH_CAUSE = 1  # UNSIGNED16 EMCY code of the event (0x9000, 0x8130); 0 = none; write 0
+ESTOP_LATCH_DETAIL = 2  # UNSIGNED8 the NMT command specifier (0x9000), else 0
+ESTOP_LATCH_AGE_MS = 3  # UNSIGNED32 ms since the event by the drive clock (saturates)
+ESTOP_LATCH_PRIOR_ERROR = 4  # UNSIGNED16 0x603F when the event came (a fault already latched)
 HOMING_TIMEOUT = 0x2040  # UNSIGNED32 ms: homing error 0xFF20 (detail 1) after this; 0 = derived
 AXIS_PHYSICS = 0x2030  # RECORD: the simulated mechanics (virtual drives), counts
 AP_NEGATIVE_LIMIT_SWITCH_COUNTS = 1  # INTEGER32 switch active at or below

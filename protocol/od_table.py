@@ -149,7 +149,9 @@ def _mapping_count(index: int) -> int:
     raise KeyError(index)
 
 
-PERIOD = timing.InterpolationPeriod.from_period_us(timing.DEFAULT_PERIOD_US)
+#: 10 ms as 10 x 10^-3 s: from this encoding a drive that checks every write reaches 2, 4 and
+#: 10 ms by writing 0x60C2:01 alone (from 1 x 10^-2 s every single write is 1, 40, 100 ms ...)
+PERIOD = timing.InterpolationPeriod(timing.DEFAULT_PERIOD_US // 1000, -3)
 
 OBJECTS: tuple[Obj, ...] = (
     var(od.DEVICE_TYPE, "Device type", U32, "ro", od.DEVICE_TYPE_CIA402_STEPPER),
@@ -266,6 +268,15 @@ OBJECTS: tuple[Obj, ...] = (
         (od.AP_AXIS_KIND, e("Axis kind", U8, "rw", 0)),
     ),
     var(od.HOMING_TIMEOUT, "Homing timeout", U32, "rw", 0, unit="ms"),
+    group(
+        od.ESTOP_LATCH,
+        "E-stop latch",
+        ObjectType.RECORD,
+        (od.ESTOP_LATCH_CAUSE, e("Cause", U16, "rw", 0)),
+        (od.ESTOP_LATCH_DETAIL, e("Detail", U8, "ro", 0)),
+        (od.ESTOP_LATCH_AGE_MS, e("Age", U32, "ro", 0, unit="ms")),
+        (od.ESTOP_LATCH_PRIOR_ERROR, e("Error code before", U16, "ro", 0)),
+    ),
     # --- CiA 402 -------------------------------------------------------------------------
     var(od.ABORT_CONNECTION_OPTION_CODE, "Abort connection option code", I16, "rw", 3),
     var(od.ERROR_CODE, "Error code", U16, "ro", 0, True),

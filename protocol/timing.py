@@ -28,6 +28,8 @@ LOOKAHEAD_MARGIN_S = 0.25
 #: 0x60C4:01 maximum buffer size, setpoints: 5.12 s at 10 ms, 2.05 s at 4 ms, 1.02 s at 2 ms
 #: (so a 1 s lookahead plus margin fits at 10 and 4 ms; at 2 ms keep the lookahead <= 0.75 s).
 DEFAULT_BUFFER_SIZE = 512
+INTERPOLATION_TIME_UNITS_SUB = 1  # 0x60C2:01 (protocol.objects.INTERPOLATION_TIME_UNITS)
+INTERPOLATION_TIME_INDEX_SUB = 2  # 0x60C2:02
 DEFAULT_SYNC_CYCLE_US = 100_000  # 0x1006: SYNC every 100 ms during a stream (clock alignment)
 SYNC_COUNTER_OVERFLOW = 240  # 0x1019: SYNC counter runs 1..240
 DRIVE_TICK_US = 1000  # minimum drive tick: 1 kHz
@@ -72,6 +74,46 @@ class InterpolationPeriod:
             if period_us % scale == 0 and 1 <= period_us // scale <= 255:
                 return cls(period_us // scale, index)
         raise EncodeError(f"period {period_us} µs is not 1..255 × 10^n µs")
+
+
+#: the interpolation periods a KYCT drive supports (0x60C2, docs/protocol.md §4), µs
+SUPPORTED_PERIODS_US = (2000, 4000, 10_000)
+
+
+def period_writes(units: int, index: int, period_us: int) -> list[tuple[int, int]]:
+    """The writes ``(0x60C2 sub-index, value)`` that take a drive holding ``units × 10^index``
+    s to ``period_us`` with every intermediate period supported (a drive checks each write).
+
+    A period the drive's own exponent can express is one write of 0x60C2:01; otherwise the
+    sub-index whose write alone gives a supported period goes first.
+
+    Raises:
+        EncodeError: ``period_us`` is not supported, or no order of two writes stays on
+            supported periods.
+    """
+    if period_us not in SUPPORTED_PERIODS_US:
+        raise EncodeError(f"interpolation period {period_us} µs is not one of "
+                          f"{', '.join(str(p) for p in SUPPORTED_PERIODS_US)} µs")
+
+    def period(u: int, i: int) -> int:
+        return round(u * 10 ** (i + 6))
+
+    if period(units, index) == period_us:
+        return []
+    scale = 10 ** (index + 6)
+    if period_us % scale == 0 and 1 <= period_us // scale <= 255:
+        return [(INTERPOLATION_TIME_UNITS_SUB, period_us // scale)]
+    for i in range(-1, -7, -1):
+        step = 10 ** (i + 6)
+        if period_us % step or not 1 <= period_us // step <= 255:
+            continue
+        u = period_us // step
+        if period(u, index) in SUPPORTED_PERIODS_US:
+            return [(INTERPOLATION_TIME_UNITS_SUB, u), (INTERPOLATION_TIME_INDEX_SUB, i)]
+        if period(units, i) in SUPPORTED_PERIODS_US:
+            return [(INTERPOLATION_TIME_INDEX_SUB, i), (INTERPOLATION_TIME_UNITS_SUB, u)]
+    raise EncodeError(f"0x60C2 = {units} x 10^{index} s cannot reach {period_us} µs through "
+                      "supported periods")
 
 
 def slot_to_wire(slot: int) -> int:

@@ -88,6 +88,7 @@ class Cia402Application(OperatingModes):
         self.velocity_actual = 0
         self.previous_controlword = 0
         self.ramp_down = False  # decelerating after transition 5 or 8
+        self.estop_latch_tick: int | None = None  # drive tick of the latched 0x2060 event
 
     # ----------------------------------------------------------------- observed values
     @property
@@ -280,6 +281,7 @@ class Cia402Application(OperatingModes):
         """0x6007 reaction to an e-stop NMT command or the loss of the host heartbeat."""
         option = _int(self.values, (od.ABORT_CONNECTION_OPTION_CODE, 0), 3)
         powered = self.sm.state in _VOLTAGE_ON  # only then is there something to stop
+        self._latch_estop(code, detail)
         self.ip.disable()
         if option == AbortConnectionOption.FAULT.value:
             if powered:
@@ -300,6 +302,30 @@ class Cia402Application(OperatingModes):
         if self.error_code is EmcyCode.NO_ERROR or self.error_code in _ABORT_CODES:
             self.error_code = code
         self._emcy(code, detail)
+
+    def _latch_estop(self, code: EmcyCode, detail: int) -> None:
+        """0x2060 (docs/protocol.md §11): the first abort-connection event since the host last
+        cleared it, whatever the state; it changes no behaviour, the host reads it."""
+        v = self.values
+        if _int(v, (od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE)):
+            return
+        v[(od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE)] = code.value
+        v[(od.ESTOP_LATCH, od.ESTOP_LATCH_DETAIL)] = detail & 0xFF
+        v[(od.ESTOP_LATCH, od.ESTOP_LATCH_PRIOR_ERROR)] = int(self.error_code.value)
+        self.estop_latch_tick = self.drive_ticks
+
+    def _clear_estop_latch(self) -> None:
+        v = self.values
+        for sub in (od.ESTOP_LATCH_CAUSE, od.ESTOP_LATCH_DETAIL, od.ESTOP_LATCH_PRIOR_ERROR):
+            v[(od.ESTOP_LATCH, sub)] = 0
+        self.estop_latch_tick = None
+
+    @property
+    def estop_latch_age_ms(self) -> int:
+        """0x2060:03: ms since the latched event by the drive clock (0 when none)."""
+        if self.estop_latch_tick is None:
+            return 0
+        return min(0xFFFF_FFFF, (self.drive_ticks - self.estop_latch_tick) * self.tick_us // 1000)
 
     # ----------------------------------------------------------------- stop ramps
     def _quick_stop_option(self) -> int:

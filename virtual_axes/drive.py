@@ -23,6 +23,7 @@ from dockctl.protocol import objects as od
 from dockctl.protocol.cia402 import OpMode, State
 from dockctl.protocol.emcy import EmcyCode
 from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
+from dockctl.protocol.timing import SUPPORTED_PERIODS_US
 from dockctl.virtual_axes.application import Cia402Application
 from dockctl.virtual_axes.cia402 import StateMachine
 from dockctl.virtual_axes.config import AxisConfig
@@ -168,6 +169,13 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
             return
         if index == od.QUICK_STOP_OPTION_CODE and int(value) not in SUPPORTED_QUICK_STOP_OPTIONS:
             raise SdoAbortedError(ABORT_INVALID_VALUE)  # docs/protocol.md §4: 2 or 6
+        if index == od.INTERPOLATION_TIME_PERIOD and subindex:
+            self._check_period(subindex, int(value))
+        if key == (od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE):
+            if int(value) != 0:
+                raise SdoAbortedError(ABORT_INVALID_VALUE)  # only cleared (§11), never set
+            self._clear_estop_latch()
+            return
         previous = self.values.get(key)
         self.values[key] = value
         if key in SCALING_KEYS:
@@ -239,6 +247,19 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
     def power_cycle(self) -> None:
         """Fault API: node reset / power loss (un-homes the axis; the mechanics stay put)."""
         self._power_up()
+
+    def _check_period(self, subindex: int, value: int) -> None:
+        """A write of 0x60C2:01 or :02 is refused when the period it gives (with the other
+        sub-index as it is) is not one this drive supports (docs/protocol.md §4)."""
+        v = self.values
+        units = _int(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS))
+        index = _int(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX))
+        if subindex == od.INTERPOLATION_TIME_UNITS:
+            units = value
+        else:
+            index = value
+        if not -6 <= index <= -1 or round(units * 10 ** (index + 6)) not in SUPPORTED_PERIODS_US:
+            raise SdoAbortedError(ABORT_INVALID_VALUE)
 
     def _configure_ip(self) -> None:
         v = self.values

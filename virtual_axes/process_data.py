@@ -55,6 +55,7 @@ _LIVE_KEYS = frozenset(
         K_DRIVE_CLOCK,
         K_DIGITAL_INPUTS,
         (od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_POSITION),
+        (od.ESTOP_LATCH, od.ESTOP_LATCH_AGE_MS),
     }
 ) | {(od.IP_DIAGNOSTICS, s) for s in range(1, 6)}
 
@@ -101,6 +102,7 @@ _LIVE_GETTERS: dict[tuple[int, int], Callable[[Any], int]] = {
         _I32[0], min(_I32[1], d.ip.sync_error_us)
     ),
     (od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_POSITION): lambda d: len(d.ip.queue),
+    (od.ESTOP_LATCH, od.ESTOP_LATCH_AGE_MS): operator.attrgetter("estop_latch_age_ms"),
 }
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import signal
 import sys
 from importlib.metadata import PackageNotFoundError, entry_points, version
 
@@ -87,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command in MOTION_VERBS:
             from dockctl.host.executor.priority import raised_priority
 
+            _install_stop_signals()
+
             with raised_priority():
                 code = int(args.func(args) or 0)
         else:
@@ -103,6 +106,18 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     _print_configs(args.command)
     return code
+
+
+def _interrupt(signum: int, frame) -> None:  # noqa: ARG001
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _install_stop_signals() -> None:
+    """SIGINT and SIGTERM raise KeyboardInterrupt (a motion's E-STOP), however the process was
+    started: a shell starts a script's background job with SIGINT ignored, and Python keeps an
+    ignored SIGINT ignored unless a handler is installed explicitly."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _interrupt)
 
 
 def _print_configs(command: str) -> None:

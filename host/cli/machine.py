@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 from dockctl.host.cli.args import parse_choice, parse_float, parse_int, parse_pose
-from dockctl.host.devices.state import MachineEvent, MachineState
-from dockctl.host.errors import InputError, MotionAborted
+from dockctl.host.devices.state import MachineState
+from dockctl.host.errors import BusError, InputError, MotionAborted
 from dockctl.host.executor.config import load_machine_config
 from dockctl.host.executor.dock import (
     ALGORITHMS,
@@ -49,6 +49,7 @@ from dockctl.host.recording import (
 )
 from dockctl.host.recording.live import add_live_argument, open_live_recording
 from dockctl.host.transport.bus import add_bus_arguments, bus_from_args, open_bus
+from dockctl.host.transport.clock import wall_time_s
 from dockctl.host.transport.link import CanLink
 from dockctl.protocol.joints import JOINT_NAMES, JOINTS
 
@@ -60,6 +61,8 @@ MAX_ITERATIONS = 20000
 #: An executed replay at less than 1 % of the recorded speed is a typo, not a test.
 MIN_REPLAY_RATE = 0.01
 MAX_REPLAY_SLOTS = 2_000_000
+#: how long ``estop`` listens for the drives' acknowledgements (EMCY, heartbeat period 0.1 s)
+ESTOP_ACK_WINDOW_S = 0.3
 
 
 def _common(p: argparse.ArgumentParser, record: bool = True) -> None:
@@ -278,7 +281,7 @@ def run_jog(args) -> int:
 
 def _planner_settings(args, cfg) -> PlannerSettings:
     """The dock's planner settings, every value checked before anything starts."""
-    return PlannerSettings(
+    settings = PlannerSettings(
         algorithm=parse_choice(args.algorithm, "algorithm", ALGORITHMS),
         population=cfg.planning.population if args.population is None else
         parse_int(args.population, "population", 4, MAX_POPULATION),
@@ -288,6 +291,23 @@ def _planner_settings(args, cfg) -> PlannerSettings:
         t_max_s=cfg.planning.t_max_s if args.t_max_s is None else
         parse_float(args.t_max_s, "t-max-s", above=0.0, maximum=3600.0),
         select=args.select)
+    _check_time_bound(settings.t_max_s)
+    return settings
+
+
+def _check_time_bound(t_max_s: float) -> None:
+    """A time bound no trajectory of the planner's layout fits in is bad input (exit 2),
+    found here rather than after homing: every span lasts at least ``dt_min_s``."""
+    from dockctl.host.planning.problem import PlannerOptions
+    from dockctl.host.planning.trajectory import Layout
+
+    options = PlannerOptions(t_max_s=max(t_max_s, 1.0))
+    spans = Layout(options.n_free).n_spans
+    shortest = spans * options.dt_min_s
+    if t_max_s <= shortest:
+        raise InputError(f"--t-max-s {t_max_s:g}: no trajectory fits (its {spans} spans last "
+                         f"at least {options.dt_min_s:g} s each: {shortest:g} s); give more "
+                         f"than {shortest:g} s")
 
 
 def _dock_request(args, mech, cfg) -> DockRequest:
@@ -364,34 +384,24 @@ def run_dock(args) -> int:
 
 
 def run_estop(args) -> int:
-    """Send the e-stop frame; on a shared bus, report which drives acknowledged."""
-    from dockctl.protocol.frames import ESTOP
-
+    """Send the e-stop frame; on a shared bus, report which drives acknowledged (none: exit 4)."""
     bus = bus_from_args(args)
     if bus.embedded:
         mech, cfg = load_mechanism(), load_machine_config()
         with Session(bus, cfg, mech, None) as s:
-            s.connect()
+            s.connect(check_latch=False)
             s.safety.trip("operator e-stop (dockctl estop)")
             latency = s.estop_reaction()
         out = {"sent": True, "latency_ms": latency * 1000, "bus": "embedded"}
     else:
-        link = CanLink(open_bus(bus))
-        try:
-            acks: dict[int, float] = {}
-            t0 = time.monotonic()
-
-            def on_emcy(can_id, data, ts):
-                if len(data) == 8 and data[0] == 0x00 and data[1] == 0x90:
-                    acks.setdefault(can_id - 0x80, time.monotonic() - t0)
-            for n in range(1, 128):
-                link.subscribe(0x80 + n, on_emcy)
-            link.send_message(*ESTOP.encode())
-            time.sleep(0.3)
-        finally:
-            link.close()
-        out = {"sent": True, "acknowledged_nodes": sorted(acks), "bus": bus.describe(),
+        acks, stopped = _estop_on_shared_bus(bus)
+        out = {"sent": True, "acknowledged_nodes": sorted(set(acks) | set(stopped)),
+               "bus": bus.describe(),
                "latency_ms": max(acks.values()) * 1000 if acks else None}
+        if not out["acknowledged_nodes"]:
+            raise BusError(f"E-STOP sent on {bus.describe()}, but no drive acknowledged it "
+                           f"within {ESTOP_ACK_WINDOW_S:g} s (no EMCY 0x9000, no "
+                           "PRE-OPERATIONAL heartbeat): check the bus and the drives")
     if args.json:
         print(json.dumps(out))
     else:
@@ -402,14 +412,47 @@ def run_estop(args) -> int:
     return 0
 
 
+def _estop_on_shared_bus(bus) -> tuple[dict[int, float], set[int]]:
+    """Send ``000#8000`` and listen: the nodes that answered with EMCY 0x9000 (s after the
+    frame, by frame timestamps) and those whose next heartbeat said PRE-OPERATIONAL (a drive
+    whose power stage was off sends no EMCY, docs/protocol.md §11)."""
+    from dockctl.protocol.frames import ESTOP
+
+    link = CanLink(open_bus(bus))
+    acks: dict[int, float] = {}
+    stopped: set[int] = set()
+    sent_s = wall_time_s()
+
+    def on_emcy(can_id, data, frame_s):
+        if len(data) == 8 and data[0] == 0x00 and data[1] == 0x90 and frame_s >= sent_s:
+            acks.setdefault(can_id - 0x80, max(0.0, frame_s - sent_s))
+
+    def on_heartbeat(can_id, data, frame_s):
+        if len(data) == 1 and data[0] == 0x7F and frame_s >= sent_s:
+            stopped.add(can_id - 0x700)
+    try:
+        for n in range(1, 128):
+            link.subscribe(0x80 + n, on_emcy)
+            link.subscribe(0x700 + n, on_heartbeat)
+        sent_s = wall_time_s()
+        link.send_message(*ESTOP.encode())
+        time.sleep(ESTOP_ACK_WINDOW_S)
+    finally:
+        link.close()
+    return acks, stopped
+
+
 def run_reset(args) -> int:
     mech, cfg = _configs(args)
     with _session(args, bus_from_args(args), cfg, mech, None) as s:
-        s.listen()
-        s.machine.handle(MachineEvent.CONNECT, "reset")
-        s.reset()
-    print(json.dumps({"reset": True}) if args.json else "reset sent: drives disabled, faults "
-          "cleared; enable with any motion command")
+        drives = s.reset()
+    if args.json:
+        print(json.dumps({"reset": True, "drives": [d.to_json() for d in drives]}))
+    else:
+        for d in drives:
+            print(d.line())
+        print("reset done: e-stop latch cleared on every drive; lifts holding; enable with any "
+              "motion command")
     return 0
 
 

@@ -13,7 +13,13 @@ from collections.abc import Callable, Sequence
 from importlib import resources
 
 import canopen
-from dockctl.host.devices.configure import SdoAccess, Setting, apply
+from dockctl.host.devices.configure import (
+    EstopLatch,
+    SdoAccess,
+    Setting,
+    apply,
+    set_interpolation_period,
+)
 from dockctl.host.devices.drive import Feedback, RemoteDrive
 from dockctl.host.devices.settings import AxesSettings, HomingSpec
 from dockctl.host.errors import BusError, MotionAborted
@@ -36,7 +42,7 @@ from dockctl.protocol.emcy import EmcyCode, HomingFailure, describe_emcy
 from dockctl.protocol.errors import DecodeError
 from dockctl.protocol.frames import Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState
 from dockctl.protocol.joints import JOINTS
-from dockctl.protocol.timing import DEFAULT_SYNC_CYCLE_US, InterpolationPeriod
+from dockctl.protocol.timing import DEFAULT_SYNC_CYCLE_US
 
 logger = logging.getLogger(__name__)
 
@@ -195,7 +201,7 @@ class Axes:
                 device_type = node.sdo[od.DEVICE_TYPE].raw
             except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
                 raise _sdo_error(d, "identity read", err) from err
-            if vendor != od.KYCT_VENDOR_ID or device_type & 0xFFFF != 402:
+            if vendor != od.KYCT_VENDOR_ID or device_type != od.DEVICE_TYPE_CIA402_STEPPER:
                 raise BusError(f"{d.joint} (node {d.node_id}) is not a KYCT CiA 402 drive "
                                f"(vendor 0x{vendor:08X}, device type 0x{device_type:08X})")
 
@@ -203,7 +209,6 @@ class Axes:
         """What joint ``j``'s drive must hold before it is enabled (docs/protocol.md §12)."""
         joint, d, st = JOINTS[j], self.drives[j], self.settings
         ident = joint.identity
-        period = InterpolationPeriod.from_period_us(st.stream_period_us)
         stroke = d.scaling.to_counts(st.strokes_mm_deg[j])
         out = [
             Setting(od.IDENTITY, od.IDENTITY_VENDOR_ID, ident.vendor_id, "vendor id", True),
@@ -227,10 +232,6 @@ class Axes:
             Setting(od.CONSUMER_HEARTBEAT_TIME, 1,
                     HOST_NODE_ID << 16 | round(st.host_heartbeat_timeout_s * 1000),
                     "consumer heartbeat time (host)"),
-            Setting(od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS, period.units,
-                    "interpolation period units"),
-            Setting(od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX, period.index,
-                    "interpolation period index"),
             Setting(od.FOLLOWING_ERROR_WINDOW, 0,
                     d.scaling.to_counts(st.following_error_mm_deg[j]), "following error window"),
             # docs/protocol.md §9, host rule 1: buffer >= lookahead + margin, TPDO1 each
@@ -252,7 +253,53 @@ class Axes:
         for j, (d, node) in enumerate(zip(self.drives, self.nodes, strict=True)):
             access = SdoAccess(JOINTS[j], node, d.node_id, SDO_TIMEOUT_S)
             written = apply(access, self.drive_settings(j))
+            written += set_interpolation_period(access, self.settings.stream_period_us)
             logger.debug("%s configured: %s", d.joint, ", ".join(written) or "as it was")
+
+    # ---- e-stop latch and the end of a command (docs/protocol.md §11) ----------------------
+    def estop_latches(self) -> list[EstopLatch]:
+        """0x2060 of every drive by SDO: the abort-connection event each one keeps.
+
+        Raises:
+            BusError: a drive did not answer (named).
+        """
+        self.attach_nodes()
+        out = []
+        for d, node in zip(self.drives, self.nodes, strict=True):
+            try:
+                rec = node.sdo[od.ESTOP_LATCH]
+                out.append(EstopLatch(
+                    d.joint, int(rec[od.ESTOP_LATCH_CAUSE].raw),
+                    int(rec[od.ESTOP_LATCH_DETAIL].raw),
+                    int(rec[od.ESTOP_LATCH_AGE_MS].raw) / 1000.0,
+                    int(rec[od.ESTOP_LATCH_PRIOR_ERROR].raw)))
+            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
+                raise _sdo_error(d, "e-stop latch read (0x2060)", err) from err
+        return out
+
+    def clear_estop_latches(self) -> None:
+        """0x2060:01 = 0 on every drive (only ``dockctl reset`` calls this)."""
+        for d, node in zip(self.drives, self.nodes, strict=True):
+            try:
+                node.sdo[od.ESTOP_LATCH][od.ESTOP_LATCH_CAUSE].raw = 0
+            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
+                raise _sdo_error(d, "e-stop latch clear (0x2060:01)", err) from err
+
+    def stop_watching_host(self) -> list[str]:
+        """0x1016:01 = 0 on every live drive: a command that ends in order tells the drives it
+        is leaving, so they latch no HOST_HEARTBEAT_LOST when its heartbeat stops (the next
+        command writes 0x1016:01 again at connect). Returns the joints that did not take it."""
+        failed = []
+        for d, node in zip(self.drives, self.nodes, strict=True):
+            if not self.alive(d):
+                failed.append(d.joint)
+                continue
+            try:
+                node.sdo[od.CONSUMER_HEARTBEAT_TIME][1].raw = 0
+            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
+                logger.warning("%s: 0x1016:01 = 0 at the end: %s", d.joint, err)
+                failed.append(d.joint)
+        return failed
 
     def nmt(self, command: NmtCommandSpecifier) -> None:
         """Broadcast an NMT command to all nodes."""

@@ -19,7 +19,11 @@ from dataclasses import dataclass
 
 import canopen
 from dockctl.host.errors import BusError
+from dockctl.protocol import objects as od
+from dockctl.protocol.emcy import describe_emcy
+from dockctl.protocol.errors import EncodeError
 from dockctl.protocol.joints import Joint
+from dockctl.protocol.timing import InterpolationPeriod, period_writes
 
 
 @dataclass(frozen=True)
@@ -114,3 +118,70 @@ def apply(access: SdoAccess, settings: list[Setting]) -> list[str]:
                            f"{s.value}")
         written.append(s.address)
     return written
+
+
+def set_interpolation_period(access: SdoAccess, period_us: int) -> list[str]:
+    """0x60C2 to ``period_us``, one sub-index at a time in an order that keeps every
+    intermediate period supported (docs/protocol.md §4), each read back.
+
+    Raises:
+        BusError: the drive's encoding cannot reach the period, a refused write, no answer.
+    """
+    units_s = Setting(od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS, 0,
+                      "interpolation period units")
+    index_s = Setting(od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX, 0,
+                      "interpolation period index")
+    units, index = access.value(units_s), access.value(index_s)
+    name = f"{access.joint.name} (node {access.node_id})"
+    try:
+        writes = period_writes(units, index, period_us)
+    except EncodeError as err:
+        raise BusError(f"{name}: {err}") from err
+    written = []
+    for sub, value in writes:
+        s = units_s if sub == od.INTERPOLATION_TIME_UNITS else index_s
+        s = Setting(s.index, s.subindex, value, s.what)
+        access.write(s)
+        if access.value(s) != value:
+            raise BusError(f"{name}: {s.address} {s.what} does not read back {value}")
+        written.append(s.address)
+    units, index = access.value(units_s), access.value(index_s)
+    if InterpolationPeriod(units, index).period_us != period_us:
+        raise BusError(f"{name}: 0x60C2 reads {units} x 10^{index} s, expected {period_us} µs")
+    return written
+
+
+@dataclass(frozen=True)
+class EstopLatch:
+    """What one drive keeps of the last e-stop in 0x2060 (docs/protocol.md §11).
+
+    Attributes:
+        joint: J1..J8.
+        cause: EMCY code of the abort-connection event (0x9000 e-stop frame, 0x8130 host
+            heartbeat lost); 0 = nothing latched.
+        detail: the NMT command specifier of an e-stop frame.
+        age_s: how long ago, by the drive's clock.
+        prior_error: 0x603F when it came (a fault the drive had already latched), 0 = none.
+    """
+
+    joint: str
+    cause: int
+    detail: int
+    age_s: float
+    prior_error: int
+
+    @property
+    def latched(self) -> bool:
+        return self.cause != 0
+
+    def why(self) -> str:
+        """The cause in words: which event, and the drive's own fault if it had one."""
+        if self.cause == 0x9000:
+            text = f"e-stop frame on the bus (NMT command 0x{self.detail:02X})"
+        elif self.cause == 0x8130:
+            text = "host heartbeat lost (a host ended without releasing the drives)"
+        else:
+            text = describe_emcy(self.cause)
+        if self.prior_error:
+            text += f"; {self.joint} had {describe_emcy(self.prior_error)}"
+        return text

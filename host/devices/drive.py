@@ -92,6 +92,7 @@ class RemoteDrive:
         self.last_emcy: Emcy | None = None
         self.emcy_frame_s: float | None = None
         self.estop_ack_s: float | None = None  # frame time of the drive's e-stop report
+        self.status_frame_s: float | None = None  # frame time of the last TPDO2
         self.decode_errors = 0
         self.feedback_gaps = 0  # TPDO1 frames missing by the period counter
         self._cob = {
@@ -152,6 +153,7 @@ class RemoteDrive:
             self._set_status(msg.statusword)
             self.op_mode = msg.op_mode_display
             self.error_code = msg.error_code
+            self.status_frame_s = frame_s
             self._cond.notify_all()
 
     def _on_emcy_frame(self, can_id: int, data: bytearray, frame_s: float) -> None:

@@ -13,6 +13,7 @@ import signal
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from datetime import UTC, datetime, timedelta
 
 import can
 from dockctl.host.configuration.files import find_config
@@ -21,6 +22,7 @@ from dockctl.host.devices.state import Machine, MachineEvent, StateChange
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import VIRTUAL_DRIVES_CONFIG, MachineConfig
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
+from dockctl.host.executor.reset import DriveReset, reset_drives
 from dockctl.host.executor.safety import Safety
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import Direction, EventKind, NullRecorder
@@ -28,7 +30,7 @@ from dockctl.host.transport.bus import BusConfig, load_embedded_backend, open_bu
 from dockctl.host.transport.clock import wall_time_s
 from dockctl.host.transport.link import CanLink
 from dockctl.protocol.cia402 import Command, OpMode, State
-from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
+from dockctl.protocol.frames import NmtState
 
 logger = logging.getLogger(__name__)
 
@@ -106,12 +108,39 @@ class Session:
         self.recorder.event(EventKind.STATE, change.reason, state=change.new)
 
     # ---- lifecycle --------------------------------------------------------------------------
-    def connect(self) -> None:
-        """Heartbeats, identity, configuration, NMT start: the machine is CONNECTED."""
+    def connect(self, check_latch: bool = True) -> None:
+        """Heartbeats, identity, e-stop latch, configuration, NMT start: CONNECTED.
+
+        Raises:
+            MotionAborted: a drive keeps an e-stop that ``dockctl reset`` has not cleared
+                (when and why, from 0x2060), unless ``check_latch`` is false (``estop``).
+        """
         self.axes.connect()
+        if check_latch:
+            self.refuse_if_latched()
         self.axes.configure()
         self.axes.start()
         self.machine.handle(MachineEvent.CONNECT, "all eight drives answered")
+
+    def refuse_if_latched(self) -> None:
+        """Raise if any drive keeps an e-stop (0x2060, docs/protocol.md §11): nothing moves
+        after an e-stop until ``dockctl reset``, whichever process or host tripped it.
+
+        Raises:
+            MotionAborted: one line naming when (UTC, by the drives' clocks) and why.
+        """
+        latched = [x for x in self.axes.estop_latches() if x.latched]
+        if not latched:
+            return
+        first = max(latched, key=lambda x: x.age_s)
+        when = datetime.now(UTC) - timedelta(seconds=first.age_s)
+        joints = ", ".join(x.joint for x in latched)
+        others = sorted({x.why() for x in latched} - {first.why()})
+        raise MotionAborted(
+            f"refused: E-STOP latched since {when:%Y-%m-%d %H:%M:%S} UTC "
+            f"({first.age_s:.0f} s ago): {first.why()}"
+            + (f"; also {'; '.join(others)}" if others else "")
+            + f" (on {joints}); run dockctl reset")
 
     def listen(self) -> None:
         """Host heartbeat on, every drive's heartbeat seen: enough for SDO, nothing commanded."""
@@ -153,6 +182,7 @@ class Session:
                     except BusError as err:
                         logger.warning("release on close: %s", err)
                 time.sleep(0.02)
+            self._leave_in_order()
             self.axes.close()
         finally:
             try:
@@ -161,6 +191,22 @@ class Session:
                 if self.backend is not None:
                     self.backend.stop()
                     self.backend = None
+
+    def _leave_in_order(self) -> None:
+        """The orderly end of a command that produced the host heartbeat: 0x1016:01 = 0 on
+        the drives (docs/protocol.md §3), so the stop of this heartbeat is no HOST_HEARTBEAT_LOST
+        on the drives it leaves holding; a host that dies never gets here, and the drives catch
+        it. The next command writes 0x1016:01 again at connect."""
+        if self.bus_config.embedded or self.axes.host_heartbeat_started_s is None \
+                or not self.axes.nodes:
+            return
+        try:
+            failed = self.axes.stop_watching_host()
+        except BusError as err:
+            logger.warning("orderly end: %s", err)
+            return
+        if failed:
+            logger.warning("orderly end: 0x1016:01 not cleared on %s", ", ".join(failed))
 
     def __enter__(self) -> Session:
         return self
@@ -236,26 +282,21 @@ class Session:
         latency = max(acks) - sent_s if acks and not missing and not earlier else float("inf")
         return missing, earlier, latency
 
-    def reset(self) -> None:
-        """Leave E-STOP (docs/protocol.md §11): NMT start, then per joint.
+    def reset(self) -> list[DriveReset]:
+        """Leave E-STOP (docs/protocol.md §11, ``host/executor/reset.py``): one master, each
+        drive commanded only after its own report, lifts never through a power-off, faults
+        reset, the e-stop latch cleared; returns what each drive reported at the end.
 
-        A holding joint (QUICK STOP ACTIVE, ``hold_after_stop``) goes straight back to
-        OPERATION ENABLED (transition 16) so it never loses torque; a faulted one is reset;
-        the others are disabled (enable with any motion command).
+        Raises:
+            BusError: another host on the bus, or a drive not heard or not reset (named).
         """
-        self.axes.nmt(NmtCommandSpecifier.START)
-        for j, d in enumerate(self.axes.drives):
-            if d.state is State.FAULT:
-                d.send_control(0, OpMode.NO_MODE)
-                d.send_control(Command.FAULT_RESET.value, OpMode.NO_MODE)
-            elif d.state is State.QUICK_STOP_ACTIVE and self.cfg.stop.hold_after_stop[j]:
-                d.send_control(Command.ENABLE_OPERATION.value, d.op_mode or OpMode.NO_MODE)
-            else:
-                d.send_control(Command.DISABLE_VOLTAGE.value, OpMode.NO_MODE)
+        result = reset_drives(self.axes, tuple(self.cfg.stop.hold_after_stop))
+        self.machine.handle(MachineEvent.CONNECT, "reset")
         for d in self.axes.drives:
             d.estop_ack_s = None
         self.safety.clear()
         self.machine.reset()
+        return result
 
 
 @contextmanager

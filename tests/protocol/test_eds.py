@@ -96,7 +96,7 @@ def test_identity_and_device_type(dictionary: canopen.ObjectDictionary) -> None:
     assert dictionary[0x6502].default == 0x61
     assert dictionary[0x1016][1].default == 0x7F << 16 | 250  # the host writes the same
     assert dictionary[0x605A].default == 2  # CiA 402 default: ramp, then SWITCH ON DISABLED
-    assert dictionary[0x60C2][1].default == 1 and dictionary[0x60C2][2].default == -2  # 10 ms
+    assert dictionary[0x60C2][1].default == 10 and dictionary[0x60C2][2].default == -3  # 10 ms
     assert dictionary[0x1800][5].default == 10  # TPDO1 every 10 ms
 
 

@@ -1,0 +1,160 @@
+"""``dockctl reset``: leave E-STOP without letting a lift lose its torque (docs/protocol.md §11).
+
+The procedure commands no drive before it has heard that drive's own report:
+
+1. one master per bus: listen first, refuse (exit 4) when another host is heard, then the
+   heartbeats and the identity of all eight (:meth:`Axes.connect`);
+2. NMT Start, then wait for each drive's TPDO2 stamped after it (the drive sends one at
+   once on entering OPERATIONAL, and every 0x1801:05 ms);
+3. per drive, from the state it reported: a joint with ``hold_after_stop`` (a lift under
+   the segment) in QUICK STOP ACTIVE goes straight back to OPERATION ENABLED (transition 16),
+   one that is de-energised (SWITCH ON DISABLED after a fault reset, ...) is enabled where it
+   stands (2, 3, 4), and every lift then ends in QUICK STOP ACTIVE by controlword (11),
+   holding; a drive in FAULT gets a fault reset (bit 7 rising, 15); the other joints end in
+   SWITCH ON DISABLED (12 from QUICK STOP ACTIVE, 9 / 10 / 7 from the enabled states). The mode
+   byte of every frame is the mode the drive reported, so no frame changes a mode;
+4. each drive's final state is taken from its own report after the command, then the e-stop
+   latch 0x2060 is cleared on every drive.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+from dockctl.host.devices.axes import Axes
+from dockctl.host.devices.drive import RemoteDrive
+from dockctl.host.errors import BusError
+from dockctl.host.transport.clock import wall_time_s
+from dockctl.protocol.cia402 import Command, OpMode, State
+from dockctl.protocol.emcy import describe_emcy
+from dockctl.protocol.frames import NmtCommandSpecifier
+
+logger = logging.getLogger(__name__)
+
+_ENERGISED = (State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE)
+_DE_ENERGISED = (State.SWITCH_ON_DISABLED, State.READY_TO_SWITCH_ON, State.SWITCHED_ON)
+
+
+@dataclass(frozen=True)
+class DriveReset:
+    """What reset did to one drive, as the drive reported it.
+
+    Attributes:
+        joint: J1..J8.
+        found: the CiA 402 state reported after NMT Start (None: no report, not commanded).
+        left: the state reported after the last command (None: no report).
+        error: 0x603F reported with ``left`` (0 = no error).
+        holding: the joint is to hold (``hold_after_stop``) and reported an energised state.
+    """
+
+    joint: str
+    found: State | None
+    left: State | None
+    error: int
+    holding: bool
+
+    def to_json(self) -> dict:
+        return {"joint": self.joint, "found": self.found.value if self.found else None,
+                "left": self.left.value if self.left else None, "error_code": self.error,
+                "holding": self.holding}
+
+    def line(self) -> str:
+        if self.found is None:
+            return f"{self.joint}: no state reported after NMT Start: not commanded"
+        left = self.left.value if self.left else "no report"
+        text = f"{self.joint}: {left}" + (", holding" if self.holding else "")
+        if self.error:
+            text += f", {describe_emcy(self.error)}"
+        return text + f" (found {self.found.value})"
+
+
+def _reported_after(d: RemoteDrive, t_s: float) -> bool:
+    return d.status_frame_s is not None and d.status_frame_s > t_s and d.state is not None
+
+
+def _command(axes: Axes, d: RemoteDrive, command: Command, want: State) -> None:
+    """One controlword by RPDO1 (in the reported mode); wait for the drive to report ``want``."""
+    sent = wall_time_s()
+    d.send_control(command.value, d.op_mode or OpMode.NO_MODE)
+    d.wait_for(lambda x: _reported_after(x, sent) and x.state is want,
+               axes.settings.state_timeout_s, want.value)
+
+
+def _fault_reset(axes: Axes, d: RemoteDrive) -> None:
+    """Transition 15 on the rising edge of bit 7. The last controlword the drive received may
+    have had bit 7 set already (another process sent it): then bit 7 low (shutdown, no
+    transition in FAULT) and high again."""
+    try:
+        _command(axes, d, Command.FAULT_RESET, State.SWITCH_ON_DISABLED)
+    except BusError:
+        d.send_control(Command.SHUTDOWN.value, d.op_mode or OpMode.NO_MODE)
+        _command(axes, d, Command.FAULT_RESET, State.SWITCH_ON_DISABLED)
+
+
+def _reset_one(axes: Axes, d: RemoteDrive, hold: bool) -> None:
+    """Command one drive from the state it reported (module docstring, step 3)."""
+    if d.state is State.FAULT:
+        _fault_reset(axes, d)
+    if hold:
+        if d.state is State.QUICK_STOP_ACTIVE:  # transition 16: never through a power-off
+            _command(axes, d, Command.ENABLE_OPERATION, State.OPERATION_ENABLED)
+        elif d.state in _DE_ENERGISED:  # not holding now: hold where it stands (2, 3, 4)
+            if d.state is State.SWITCH_ON_DISABLED:
+                _command(axes, d, Command.SHUTDOWN, State.READY_TO_SWITCH_ON)
+            if d.state is State.READY_TO_SWITCH_ON:
+                _command(axes, d, Command.SWITCH_ON, State.SWITCHED_ON)
+            _command(axes, d, Command.ENABLE_OPERATION, State.OPERATION_ENABLED)
+        if d.state is State.OPERATION_ENABLED:
+            _command(axes, d, Command.QUICK_STOP, State.QUICK_STOP_ACTIVE)  # 11: holding
+        return
+    # 12 / 9 / 10 / 7 to SWITCH ON DISABLED; in SWITCH ON DISABLED the same word clears a
+    # latched e-stop (0x603F) without a transition
+    _command(axes, d, Command.DISABLE_VOLTAGE, State.SWITCH_ON_DISABLED)
+
+
+def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveReset]:
+    """The reset procedure (module docstring).
+
+    Raises:
+        BusError: another master, a drive not heard, or a drive that did not report the
+            commanded state (named; the drives already handled keep their state).
+    """
+    axes.connect()
+    started = wall_time_s()
+    axes.nmt(NmtCommandSpecifier.START)
+    found: dict[str, State | None] = {}
+    for d in axes.drives:
+        try:
+            d.wait_for(lambda x: _reported_after(x, started), axes.settings.state_timeout_s,
+                       "TPDO2 after NMT Start")
+            found[d.joint] = d.state
+        except BusError as err:
+            logger.error("reset: %s", err)
+            found[d.joint] = None
+    failures = []
+    for j, d in enumerate(axes.drives):
+        if found[d.joint] is None:
+            failures.append(f"{d.joint}: no state reported")
+            continue
+        try:
+            _reset_one(axes, d, hold_after_stop[j])
+        except BusError as err:
+            failures.append(str(err))
+    out = [DriveReset(d.joint, found[d.joint], d.state if found[d.joint] else None,
+                      int(getattr(d.error_code, "value", d.error_code)),
+                      hold_after_stop[j] and d.state in _ENERGISED)
+           for j, d in enumerate(axes.drives)]
+    if failures:
+        raise ResetIncomplete(out, "; ".join(failures))
+    axes.clear_estop_latches()
+    return out
+
+
+class ResetIncomplete(BusError):
+    """A drive could not be reset; ``drives`` says what each one reported."""
+
+    def __init__(self, drives: list[DriveReset], why: str) -> None:
+        super().__init__(f"reset incomplete ({why}); e-stop latch kept: "
+                         + "; ".join(d.line() for d in drives))
+        self.drives = drives
