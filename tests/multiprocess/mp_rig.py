@@ -113,7 +113,7 @@ class Proc:
 
     live: ClassVar[list[Proc]] = []
 
-    def __init__(self, argv: list[str], out_dir: Path, name: str) -> None:
+    def __init__(self, argv: list[str], out_dir: Path, name: str, preexec_fn=None) -> None:
         self.argv = argv
         self.name = name
         self.out_path = out_dir / f"{name}.out"
@@ -123,7 +123,8 @@ class Proc:
         self.started_s = time.monotonic()
         self._drops0 = udp_rcvbuf_errors()
         self.popen = subprocess.Popen(argv, cwd=ROOT, stdout=self._out, stderr=self._err,
-                                      stdin=subprocess.DEVNULL, start_new_session=True)
+                                      stdin=subprocess.DEVNULL, start_new_session=True,
+                                      preexec_fn=preexec_fn)
         self.ended_s: float | None = None
         self.socket_drops = 0
         Proc.live.append(self)
@@ -221,9 +222,9 @@ class Proc:
             Proc.live.remove(self)
 
 
-def dockctl(argv: list[str], out_dir: Path, name: str) -> Proc:
-    """Start ``dockctl ARGV`` in its own process."""
-    return Proc(DOCKCTL + argv, out_dir, name)
+def dockctl(argv: list[str], out_dir: Path, name: str, preexec_fn=None) -> Proc:
+    """Start ``dockctl ARGV`` in its own process (``preexec_fn`` runs in the child first)."""
+    return Proc(DOCKCTL + argv, out_dir, name, preexec_fn)
 
 
 @dataclass
@@ -458,7 +459,7 @@ def prepare(axes, out, name: str) -> list[str]:
     return [] if axes.homed else ["--home"]
 
 
-def start_long_dock(axes, mech, out, name: str):
+def start_long_dock(axes, mech, out, name: str, preexec_fn=None):
     """Start a dock of several seconds in process B; returns (proc, recording, goal) once B
     prints "docking:" (the stream starts right after)."""
     home = prepare(axes, out, name)
@@ -466,7 +467,7 @@ def start_long_dock(axes, mech, out, name: str):
     goal = far_goal(mech, here, LONG_REACH_MM)
     rec = out / f"{name}.mcap"
     b = dockctl(["dock", *home, "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(axes.port),
-                 "--record", str(rec)], out, f"{name}-B")
+                 "--record", str(rec)], out, f"{name}-B", preexec_fn)
     b.wait_for_stderr("docking:", 90.0)
     axes.homed = True
     return b, rec, goal

@@ -69,6 +69,12 @@ EXPECTED: list[tuple[str, p.Message]] = [
     (">", p.ControlPdo(1, p.Command.DISABLE_VOLTAGE.value, IP)),
     (">", p.ControlPdo(1, p.Command.FAULT_RESET.value, IP)),
     ("<", p.Emcy(1, OK, 0x00, sw(S.SWITCH_ON_DISABLED, H), 259)),
+    ("<", p.StatusPdo(3, sw(S.QUICK_STOP_ACTIVE, H | c.SW_TARGET_REACHED), IP,
+                      p.EmcyCode.NETWORK_ESTOP)),
+    (">", p.ControlPdo(3, p.Command.ENABLE_OPERATION.value, IP)),
+    ("<", p.StatusPdo(3, sw(S.OPERATION_ENABLED, H | c.SW_TARGET_REACHED), IP, OK)),
+    (">", p.ControlPdo(3, p.Command.QUICK_STOP.value, IP)),
+    ("<", p.StatusPdo(3, sw(S.QUICK_STOP_ACTIVE, H | c.SW_TARGET_REACHED), IP, OK)),
     # pp jog, homing start, homing error
     (">", p.TargetPdo(1, 50000, 10000)),
     (">", p.ControlPdo(1, 0x000F | c.CW_NEW_SETPOINT, p.OpMode.PROFILE_POSITION)),
