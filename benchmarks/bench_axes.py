@@ -55,7 +55,7 @@ from dockctl.protocol.frames import NmtCommand, NmtCommandSpecifier, Sync
 from dockctl.protocol.pdo import ControlPdo, SetpointFlags, SetpointPdo
 from dockctl.protocol.sdo import SdoRequest, SdoRequestKind
 from dockctl.protocol.joints import JOINTS
-from dockctl.protocol.timing import DEFAULT_LOOKAHEAD_S, InterpolationPeriod
+from dockctl.protocol.timing import DEFAULT_LOOKAHEAD_S, InterpolationPeriod, period_writes
 from dockctl.virtual_axes.drive_set import (
     LOCAL_UDP_GROUP,
     DriveSet,
@@ -75,6 +75,8 @@ class Master:
         self.feedback: dict[int, list[tuple[float, int, int]]] = {n: [] for n in NODES}
         self.emcy: list[tuple[int, int, int, float]] = []  # (node, code, slot, host time)
         self.sdo_replies: dict[int, bytes] = {}
+        #: 0x60C2 as the drives hold it (the EDS default at power-up)
+        self.period = InterpolationPeriod(10, -3)
         self._stop = threading.Event()
         self._rx = threading.Thread(target=self._receive, name="bench-rx", daemon=True)
         self._rx.start()
@@ -127,28 +129,27 @@ def stream(
     """Configure (as the host does: the joint's scaling, then the stream period), enable,
     stream and evaluate one run."""
     period_us = round(1e6 / rate_hz)
-    ip = InterpolationPeriod.from_period_us(period_us)
+    ip = master.period
     master.send_message(NmtCommand(NmtCommandSpecifier.ENTER_PRE_OPERATIONAL, 0))
     time.sleep(0.05)
     for j in JOINTS:  # the drives power up with the EDS scaling: the host writes each joint's
         for (index, sub), value in j.scaling.objects().items():
             master.sdo_write(j.node_id, index, sub, struct.pack("<I", value))
     for node in NODES:
-        master.sdo_write(
-            node, od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS, bytes([ip.units])
-        )
-        master.sdo_write(
-            node,
-            od.INTERPOLATION_TIME_PERIOD,
-            od.INTERPOLATION_TIME_INDEX,
-            struct.pack("<b", ip.index),
-        )
+        # from the power-up 10 x 10^-3 s, through supported periods only (docs/protocol.md §4)
+        encoding = {od.INTERPOLATION_TIME_UNITS: ip.units, od.INTERPOLATION_TIME_INDEX: ip.index}
+        for sub, value in period_writes(ip.units, ip.index, period_us):
+            master.sdo_write(node, od.INTERPOLATION_TIME_PERIOD, sub, struct.pack("<b", value)
+                             if sub == od.INTERPOLATION_TIME_INDEX else bytes([value]))
+            encoding[sub] = value
         master.sdo_write(
             node,
             od.TPDO_COMM_BASE,
             od.PDO_COMM_EVENT_TIMER,
             struct.pack("<H", max(1, period_us // 1000)),
         )
+    master.period = InterpolationPeriod(encoding[od.INTERPOLATION_TIME_UNITS],
+                                        encoding[od.INTERPOLATION_TIME_INDEX])
     master.send_message(NmtCommand(NmtCommandSpecifier.START, 0))
     time.sleep(0.05)
     for node in NODES:

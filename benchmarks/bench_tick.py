@@ -52,7 +52,7 @@ from dockctl.protocol.cia402 import OpMode
 from dockctl.protocol.frames import NmtCommand, NmtCommandSpecifier, Sync
 from dockctl.protocol.pdo import ControlPdo, SetpointPdo
 from dockctl.protocol.sdo import SdoRequest, SdoRequestKind
-from dockctl.protocol.timing import InterpolationPeriod
+from dockctl.protocol.timing import period_writes
 from dockctl.virtual_axes.drive_set import DriveSet
 
 NODES = tuple(range(1, 9))
@@ -132,12 +132,9 @@ def setup_op_holding(rig: Rig) -> None:
 
 def setup_stream_100hz(rig: Rig) -> None:
     period_us = 10_000
-    ip = InterpolationPeriod.from_period_us(period_us)
-    for node in NODES:
-        rig.sdo_write(node, od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS,
-                      bytes([ip.units]))
-        rig.sdo_write(node, od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX,
-                      struct.pack("<b", ip.index))
+    for node in NODES:  # the power-up 10 x 10^-3 s: nothing to write at 10 ms
+        for sub, value in period_writes(10, -3, period_us):
+            rig.sdo_write(node, od.INTERPOLATION_TIME_PERIOD, sub, bytes([value]))
         rig.sdo_write(node, od.TPDO_COMM_BASE, od.PDO_COMM_EVENT_TIMER, struct.pack("<H", 10))
     rig.nmt(NmtCommandSpecifier.START)
     rig.control((0x06, 0x07, 0x0F), OpMode.INTERPOLATED_POSITION)

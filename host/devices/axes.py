@@ -13,13 +13,7 @@ from collections.abc import Callable, Sequence
 from importlib import resources
 
 import canopen
-from dockctl.host.devices.configure import (
-    EstopLatch,
-    SdoAccess,
-    Setting,
-    apply,
-    set_interpolation_period,
-)
+from dockctl.host.devices.configure import SdoAccess, Setting, apply, set_interpolation_period
 from dockctl.host.devices.drive import Feedback, RemoteDrive
 from dockctl.host.devices.settings import AxesSettings, HomingSpec
 from dockctl.host.errors import BusError, MotionAborted
@@ -255,51 +249,6 @@ class Axes:
             written = apply(access, self.drive_settings(j))
             written += set_interpolation_period(access, self.settings.stream_period_us)
             logger.debug("%s configured: %s", d.joint, ", ".join(written) or "as it was")
-
-    # ---- e-stop latch and the end of a command (docs/protocol.md §11) ----------------------
-    def estop_latches(self) -> list[EstopLatch]:
-        """0x2060 of every drive by SDO: the abort-connection event each one keeps.
-
-        Raises:
-            BusError: a drive did not answer (named).
-        """
-        self.attach_nodes()
-        out = []
-        for d, node in zip(self.drives, self.nodes, strict=True):
-            try:
-                rec = node.sdo[od.ESTOP_LATCH]
-                out.append(EstopLatch(
-                    d.joint, int(rec[od.ESTOP_LATCH_CAUSE].raw),
-                    int(rec[od.ESTOP_LATCH_DETAIL].raw),
-                    int(rec[od.ESTOP_LATCH_AGE_MS].raw) / 1000.0,
-                    int(rec[od.ESTOP_LATCH_PRIOR_ERROR].raw)))
-            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
-                raise _sdo_error(d, "e-stop latch read (0x2060)", err) from err
-        return out
-
-    def clear_estop_latches(self) -> None:
-        """0x2060:01 = 0 on every drive (only ``dockctl reset`` calls this)."""
-        for d, node in zip(self.drives, self.nodes, strict=True):
-            try:
-                node.sdo[od.ESTOP_LATCH][od.ESTOP_LATCH_CAUSE].raw = 0
-            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
-                raise _sdo_error(d, "e-stop latch clear (0x2060:01)", err) from err
-
-    def stop_watching_host(self) -> list[str]:
-        """0x1016:01 = 0 on every live drive: a command that ends in order tells the drives it
-        is leaving, so they latch no HOST_HEARTBEAT_LOST when its heartbeat stops (the next
-        command writes 0x1016:01 again at connect). Returns the joints that did not take it."""
-        failed = []
-        for d, node in zip(self.drives, self.nodes, strict=True):
-            if not self.alive(d):
-                failed.append(d.joint)
-                continue
-            try:
-                node.sdo[od.CONSUMER_HEARTBEAT_TIME][1].raw = 0
-            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
-                logger.warning("%s: 0x1016:01 = 0 at the end: %s", d.joint, err)
-                failed.append(d.joint)
-        return failed
 
     def nmt(self, command: NmtCommandSpecifier) -> None:
         """Broadcast an NMT command to all nodes."""

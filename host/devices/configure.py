@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import canopen
 from dockctl.host.errors import BusError
 from dockctl.protocol import objects as od
-from dockctl.protocol.emcy import describe_emcy
 from dockctl.protocol.errors import EncodeError
 from dockctl.protocol.joints import Joint
 from dockctl.protocol.timing import InterpolationPeriod, period_writes
@@ -149,39 +148,3 @@ def set_interpolation_period(access: SdoAccess, period_us: int) -> list[str]:
     if InterpolationPeriod(units, index).period_us != period_us:
         raise BusError(f"{name}: 0x60C2 reads {units} x 10^{index} s, expected {period_us} µs")
     return written
-
-
-@dataclass(frozen=True)
-class EstopLatch:
-    """What one drive keeps of the last e-stop in 0x2060 (docs/protocol.md §11).
-
-    Attributes:
-        joint: J1..J8.
-        cause: EMCY code of the abort-connection event (0x9000 e-stop frame, 0x8130 host
-            heartbeat lost); 0 = nothing latched.
-        detail: the NMT command specifier of an e-stop frame.
-        age_s: how long ago, by the drive's clock.
-        prior_error: 0x603F when it came (a fault the drive had already latched), 0 = none.
-    """
-
-    joint: str
-    cause: int
-    detail: int
-    age_s: float
-    prior_error: int
-
-    @property
-    def latched(self) -> bool:
-        return self.cause != 0
-
-    def why(self) -> str:
-        """The cause in words: which event, and the drive's own fault if it had one."""
-        if self.cause == 0x9000:
-            text = f"e-stop frame on the bus (NMT command 0x{self.detail:02X})"
-        elif self.cause == 0x8130:
-            text = "host heartbeat lost (a host ended without releasing the drives)"
-        else:
-            text = describe_emcy(self.cause)
-        if self.prior_error:
-            text += f"; {self.joint} had {describe_emcy(self.prior_error)}"
-        return text

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.drive import RemoteDrive
+from dockctl.host.devices.latch import clear_estop_latches
 from dockctl.host.errors import BusError
 from dockctl.host.transport.clock import wall_time_s
 from dockctl.protocol.cia402 import Command, OpMode, State
@@ -147,7 +148,7 @@ def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveRes
            for j, d in enumerate(axes.drives)]
     if failures:
         raise ResetIncomplete(out, "; ".join(failures))
-    axes.clear_estop_latches()
+    clear_estop_latches(axes)
     return out
 
 

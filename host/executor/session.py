@@ -18,7 +18,8 @@ from datetime import UTC, datetime, timedelta
 import can
 from dockctl.host.configuration.files import find_config
 from dockctl.host.devices.axes import Axes
-from dockctl.host.devices.state import Machine, MachineEvent, StateChange
+from dockctl.host.devices.latch import estop_latches, stop_watching_host
+from dockctl.host.devices.state import Machine, MachineEvent, MachineState, StateChange
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import VIRTUAL_DRIVES_CONFIG, MachineConfig
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
@@ -129,7 +130,7 @@ class Session:
         Raises:
             MotionAborted: one line naming when (UTC, by the drives' clocks) and why.
         """
-        latched = [x for x in self.axes.estop_latches() if x.latched]
+        latched = [x for x in estop_latches(self.axes) if x.latched]
         if not latched:
             return
         first = max(latched, key=lambda x: x.age_s)
@@ -201,7 +202,7 @@ class Session:
                 or not self.axes.nodes:
             return
         try:
-            failed = self.axes.stop_watching_host()
+            failed = stop_watching_host(self.axes)
         except BusError as err:
             logger.warning("orderly end: %s", err)
             return
@@ -291,7 +292,8 @@ class Session:
             BusError: another host on the bus, or a drive not heard or not reset (named).
         """
         result = reset_drives(self.axes, tuple(self.cfg.stop.hold_after_stop))
-        self.machine.handle(MachineEvent.CONNECT, "reset")
+        if self.machine.state is MachineState.DISCONNECTED:  # a fresh process: dockctl reset
+            self.machine.handle(MachineEvent.CONNECT, "reset")
         for d in self.axes.drives:
             d.estop_ack_s = None
         self.safety.clear()
