@@ -3,7 +3,8 @@
 The procedure commands no drive before it has heard that drive's own report:
 
 1. one master per bus: listen first, refuse (exit 4) when another host is heard, then the
-   heartbeats and the identity of all eight (:meth:`Axes.connect`);
+   heartbeats and the identity of all eight (:meth:`Axes.connect`), and the drives' watch of
+   this host's heartbeat (0x1016:01) switched on again;
 2. NMT Start, then wait for each drive's TPDO2 stamped after it (the drive sends one at
    once on entering OPERATIONAL, and every 0x1801:05 ms);
 3. per drive, from the state it reported: a joint with ``hold_after_stop`` (a lift under
@@ -22,14 +23,17 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-from dockctl.host.devices.axes import Axes
+from dockctl.host.devices.axes import SDO_TIMEOUT_S, Axes
+from dockctl.host.devices.configure import SdoAccess, apply
 from dockctl.host.devices.drive import RemoteDrive
 from dockctl.host.devices.latch import clear_estop_latches
 from dockctl.host.errors import BusError
 from dockctl.host.transport.clock import wall_time_s
 from dockctl.protocol.cia402 import Command, OpMode, State
 from dockctl.protocol.emcy import describe_emcy
+from dockctl.protocol import objects as od
 from dockctl.protocol.frames import NmtCommandSpecifier
+from dockctl.protocol.joints import JOINTS
 
 logger = logging.getLogger(__name__)
 
@@ -74,44 +78,63 @@ def _reported_after(d: RemoteDrive, t_s: float) -> bool:
     return d.status_frame_s is not None and d.status_frame_s > t_s and d.state is not None
 
 
-def _command(axes: Axes, d: RemoteDrive, command: Command, want: State) -> None:
-    """One controlword by RPDO1 (in the reported mode); wait for the drive to report ``want``."""
+def _step(axes: Axes, drives: list[RemoteDrive], command: Command, want: State,
+          failures: dict[str, str]) -> list[RemoteDrive]:
+    """One controlword by RPDO1 to each of ``drives`` at once (each in the mode it reported:
+    no frame changes a mode), then each one's report of ``want``; returns those that reported
+    it, the others go to ``failures``. A pair of lifts moves through each step together."""
     sent = wall_time_s()
-    d.send_control(command.value, d.op_mode or OpMode.NO_MODE)
-    d.wait_for(lambda x: _reported_after(x, sent) and x.state is want,
-               axes.settings.state_timeout_s, want.value)
+    for d in drives:
+        d.send_control(command.value, d.op_mode or OpMode.NO_MODE)
+    done = []
+    for d in drives:
+        try:
+            d.wait_for(lambda x: _reported_after(x, sent) and x.state is want,
+                       axes.settings.state_timeout_s, want.value)
+            done.append(d)
+            failures.pop(d.joint, None)
+        except BusError as err:
+            failures[d.joint] = str(err)
+    return done
 
 
-def _fault_reset(axes: Axes, d: RemoteDrive) -> None:
-    """Transition 15 on the rising edge of bit 7. The last controlword the drive received may
+def _in(drives: list[RemoteDrive], state: State) -> list[RemoteDrive]:
+    return [d for d in drives if d.state is state]
+
+
+def _fault_reset(axes: Axes, drives: list[RemoteDrive], failures: dict[str, str]) -> None:
+    """Transition 15 on the rising edge of bit 7. The last controlword a drive received may
     have had bit 7 set already (another process sent it): then bit 7 low (shutdown, no
     transition in FAULT) and high again."""
-    try:
-        _command(axes, d, Command.FAULT_RESET, State.SWITCH_ON_DISABLED)
-    except BusError:
+    done = _step(axes, drives, Command.FAULT_RESET, State.SWITCH_ON_DISABLED, failures)
+    again = [d for d in drives if d not in done]
+    for d in again:
         d.send_control(Command.SHUTDOWN.value, d.op_mode or OpMode.NO_MODE)
-        _command(axes, d, Command.FAULT_RESET, State.SWITCH_ON_DISABLED)
+    _step(axes, again, Command.FAULT_RESET, State.SWITCH_ON_DISABLED, failures)
 
 
-def _reset_one(axes: Axes, d: RemoteDrive, hold: bool) -> None:
-    """Command one drive from the state it reported (module docstring, step 3)."""
-    if d.state is State.FAULT:
-        _fault_reset(axes, d)
-    if hold:
-        if d.state is State.QUICK_STOP_ACTIVE:  # transition 16: never through a power-off
-            _command(axes, d, Command.ENABLE_OPERATION, State.OPERATION_ENABLED)
-        elif d.state in _DE_ENERGISED:  # not holding now: hold where it stands (2, 3, 4)
-            if d.state is State.SWITCH_ON_DISABLED:
-                _command(axes, d, Command.SHUTDOWN, State.READY_TO_SWITCH_ON)
-            if d.state is State.READY_TO_SWITCH_ON:
-                _command(axes, d, Command.SWITCH_ON, State.SWITCHED_ON)
-            _command(axes, d, Command.ENABLE_OPERATION, State.OPERATION_ENABLED)
-        if d.state is State.OPERATION_ENABLED:
-            _command(axes, d, Command.QUICK_STOP, State.QUICK_STOP_ACTIVE)  # 11: holding
-        return
-    # 12 / 9 / 10 / 7 to SWITCH ON DISABLED; in SWITCH ON DISABLED the same word clears a
-    # latched e-stop (0x603F) without a transition
-    _command(axes, d, Command.DISABLE_VOLTAGE, State.SWITCH_ON_DISABLED)
+def _hold(axes: Axes, lifts: list[RemoteDrive], failures: dict[str, str]) -> None:
+    """Every lift ends energised in QUICK STOP ACTIVE, holding (module docstring, step 3)."""
+    # transition 16 from QUICK STOP ACTIVE: never through a power-off
+    _step(axes, _in(lifts, State.QUICK_STOP_ACTIVE), Command.ENABLE_OPERATION,
+          State.OPERATION_ENABLED, failures)
+    # a lift that is not holding now: enabled where it stands (2, 3, 4)
+    _step(axes, _in(lifts, State.SWITCH_ON_DISABLED), Command.SHUTDOWN,
+          State.READY_TO_SWITCH_ON, failures)
+    _step(axes, _in(lifts, State.READY_TO_SWITCH_ON), Command.SWITCH_ON, State.SWITCHED_ON,
+          failures)
+    _step(axes, _in(lifts, State.SWITCHED_ON), Command.ENABLE_OPERATION,
+          State.OPERATION_ENABLED, failures)
+    _step(axes, _in(lifts, State.OPERATION_ENABLED), Command.QUICK_STOP,
+          State.QUICK_STOP_ACTIVE, failures)  # transition 11: holding
+
+
+def _watch_host(axes: Axes) -> None:
+    """0x1016:01 as at connect (an orderly end switched it off): a reset process that dies
+    half-way is caught by the drives like any other host."""
+    for j, (d, node) in enumerate(zip(axes.drives, axes.nodes, strict=True)):
+        access = SdoAccess(JOINTS[j], node, d.node_id, SDO_TIMEOUT_S)
+        apply(access, [s for s in axes.drive_settings(j) if s.index == od.CONSUMER_HEARTBEAT_TIME])
 
 
 def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveReset]:
@@ -122,6 +145,7 @@ def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveRes
             commanded state (named; the drives already handled keep their state).
     """
     axes.connect()
+    _watch_host(axes)
     started = wall_time_s()
     axes.nmt(NmtCommandSpecifier.START)
     found: dict[str, State | None] = {}
@@ -133,21 +157,22 @@ def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveRes
         except BusError as err:
             logger.error("reset: %s", err)
             found[d.joint] = None
-    failures = []
-    for j, d in enumerate(axes.drives):
-        if found[d.joint] is None:
-            failures.append(f"{d.joint}: no state reported")
-            continue
-        try:
-            _reset_one(axes, d, hold_after_stop[j])
-        except BusError as err:
-            failures.append(str(err))
+    failures: dict[str, str] = {
+        d.joint: f"{d.joint}: no state reported" for d in axes.drives if found[d.joint] is None}
+    heard = [d for d in axes.drives if found[d.joint] is not None]
+    _fault_reset(axes, _in(heard, State.FAULT), failures)
+    ok = [d for d in heard if d.joint not in failures]
+    _hold(axes, [d for j, d in enumerate(axes.drives) if hold_after_stop[j] and d in ok], failures)
+    # 12 / 9 / 10 / 7 to SWITCH ON DISABLED; in SWITCH ON DISABLED the same word clears a
+    # latched e-stop (0x603F) without a transition
+    _step(axes, [d for j, d in enumerate(axes.drives) if not hold_after_stop[j] and d in ok],
+          Command.DISABLE_VOLTAGE, State.SWITCH_ON_DISABLED, failures)
     out = [DriveReset(d.joint, found[d.joint], d.state if found[d.joint] else None,
                       int(getattr(d.error_code, "value", d.error_code)),
                       hold_after_stop[j] and d.state in _ENERGISED)
            for j, d in enumerate(axes.drives)]
     if failures:
-        raise ResetIncomplete(out, "; ".join(failures))
+        raise ResetIncomplete(out, "; ".join(failures.values()))
     clear_estop_latches(axes)
     return out
 
