@@ -42,6 +42,7 @@ SW_HOMING_ATTAINED = SW_OP_MODE_12
 SW_IP_MODE_ACTIVE = SW_OP_MODE_12
 SW_HOMING_ERROR = SW_OP_MODE_13
 SW_FOLLOWING_ERROR = SW_OP_MODE_13
+SW_BRAKE_ENGAGED = 1 << 14  # manufacturer: the holding brake holds (0x2050:03)
 SW_HOMED = 1 << 15  # manufacturer: position referenced (cleared at power-up, reset, stall)
 
 

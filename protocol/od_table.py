@@ -266,6 +266,14 @@ OBJECTS: tuple[Obj, ...] = (
         (od.AP_AXIS_KIND, e("Axis kind", U8, "rw", 0)),
     ),
     var(od.HOMING_TIMEOUT, "Homing timeout", U32, "rw", 0, unit="ms"),
+    group(
+        od.HOLDING_BRAKE,
+        "Holding brake",
+        ObjectType.RECORD,
+        (od.HB_FITTED, e("Brake fitted", U8, "ro", 0)),
+        (od.HB_ENGAGE_TIME_MS, e("Brake engage time", U16, "ro", 0, unit="ms")),
+        (od.HB_ENGAGED, e("Brake engaged", U8, "ro", 0)),
+    ),
     # --- CiA 402 -------------------------------------------------------------------------
     var(od.ABORT_CONNECTION_OPTION_CODE, "Abort connection option code", I16, "rw", 3),
     var(od.ERROR_CODE, "Error code", U16, "ro", 0, True),

@@ -15,6 +15,7 @@ from dockctl.protocol.cia402 import (
     CW_HALT,
     CW_NEW_SETPOINT,
     STATE_STATUSWORD_BITS,
+    SW_BRAKE_ENGAGED,
     SW_FOLLOWING_ERROR,
     SW_HOMED,
     SW_HOMING_ATTAINED,
@@ -119,6 +120,8 @@ class Cia402Application(OperatingModes):
             word |= SW_HOMED
         if self.internal_limit:
             word |= SW_INTERNAL_LIMIT_ACTIVE
+        if self.physics.brake.engaged:
+            word |= SW_BRAKE_ENGAGED
         if state is State.QUICK_STOP_ACTIVE:
             if self.demand_velocity == 0.0:
                 word |= SW_TARGET_REACHED

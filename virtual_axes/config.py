@@ -72,6 +72,10 @@ class AxisConfig:
         backdrive_speed_au_s: how fast the load drives the axis in the negative direction
             while its motor is de-energised (a ball-screw lift carrying the segment; 0: the
             axis stays where it is). Energised, the motor holds it exactly.
+        brake_fitted: a spring-applied holding brake on the motor shaft: it engages whenever
+            the power stage is off and is released while the motor is energised.
+        brake_engage_time_s: from the power stage switching off to the brake holding; the
+            load back-drives the axis freely meanwhile.
     """
 
     name: str
@@ -95,6 +99,8 @@ class AxisConfig:
     home_switch_positive: bool = True
     encoder_lines: int = 2500
     backdrive_speed_au_s: float = 0.0
+    brake_fitted: bool = False
+    brake_engage_time_s: float = 0.03
 
     @property
     def unit(self) -> str:
@@ -174,6 +180,8 @@ _COMMON_KEYS = {
     "follow_time_constant_s",
     "power_up_counts",
     "home_switch_side",
+    "brake",
+    "brake_engage_time_s",
 }
 _LINEAR_KEYS = _COMMON_KEYS | {
     "lead_mm",
@@ -291,6 +299,12 @@ def _axis(name: str, raw: dict[str, Any], rng: random.Random) -> AxisConfig:
     side = base.get("home_switch_side", "positive")
     if side not in ("positive", "negative"):
         raise ConfigError(f"{name}.home_switch_side={side!r}: expected positive or negative")
+    brake = base.get("brake", False)
+    if not isinstance(brake, bool):
+        raise ConfigError(f"{name}.brake={brake!r}: expected true or false")
+    engage_s = _non_negative(name, "brake_engage_time_s", base.get("brake_engage_time_s", 0.03))
+    if engage_s > 1.0:
+        raise ConfigError(f"{name}.brake_engage_time_s={engage_s} must be within 0..1 s")
     power_up = base.get("power_up_counts")
     power_up = rng.randrange(-(2**20), 2**20) if power_up is None else int(power_up)
     return AxisConfig(
@@ -317,6 +331,8 @@ def _axis(name: str, raw: dict[str, Any], rng: random.Random) -> AxisConfig:
         home_switch_positive=side == "positive",
         encoder_lines=lines,
         backdrive_speed_au_s=backdrive,
+        brake_fitted=brake,
+        brake_engage_time_s=engage_s,
     )
 
 

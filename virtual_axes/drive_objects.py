@@ -93,6 +93,11 @@ class DriveObjects:
         v[(od.IDENTITY, od.IDENTITY_PRODUCT_CODE)] = identity.product_code
         v[(od.IDENTITY, od.IDENTITY_REVISION)] = identity.revision
         v[(od.IDENTITY, od.IDENTITY_SERIAL)] = axis.node_id
+        # the holding brake is hardware: it survives a reset node (docs/protocol.md §13)
+        v[(od.HOLDING_BRAKE, od.HB_FITTED)] = 1 if axis.brake_fitted else 0
+        v[(od.HOLDING_BRAKE, od.HB_ENGAGE_TIME_MS)] = (
+            round(axis.brake_engage_time_s * 1000) if axis.brake_fitted else 0
+        )
         self._apply_physics_objects()
 
     def _apply_physics_objects(self) -> None:

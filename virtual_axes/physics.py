@@ -22,7 +22,9 @@ Model (see docs/virtual_axes.md):
   are), so an axis is un-homed after every power-up.
 - A de-energised motor makes no steps (``idle``): the axis stays where it is, or, for a lift
   carrying the segment (``backdrive_speed_au_s`` > 0), the load back-drives the ball screw
-  downward at that speed until the end stop. Energised, the motor holds its microstep.
+  downward at that speed until the end stop, unless its holding brake (``brake``,
+  virtual_axes.brake) has engaged. Energised, the motor holds its microstep and the brake is
+  open.
 - Limit switches sit ``limit_overtravel_au`` beyond each end of the stroke; the home switch is
   active on one side of ``home_switch_au`` (positive by default); hard end stops sit beyond the switches.
 """
@@ -31,6 +33,7 @@ from __future__ import annotations
 
 import math
 
+from dockctl.virtual_axes.brake import HoldingBrake
 from dockctl.virtual_axes.config import AxisConfig, AxisKind, EncoderLocation
 
 
@@ -57,6 +60,10 @@ class AxisPhysics:
         self.neg_stop_au = self.neg_limit_au - config.hard_stop_overtravel_au
         self.pos_stop_au = self.pos_limit_au + config.hard_stop_overtravel_au
         self.true_position_au = config.initial_position_au
+        #: the holding brake (hardware: a node reset or power-up does not change it)
+        self.brake = HoldingBrake(
+            config.brake_fitted, round(config.brake_engage_time_s / tick_s)
+        )
         # fault injection state
         self.forced_neg_limit = False
         self.forced_pos_limit = False
@@ -131,6 +138,8 @@ class AxisPhysics:
     # ----------------------------------------------------------------------------- the tick
     def tick(self, demand_raw_counts: float) -> None:
         """Advance one drive tick towards a demand given in raw feedback counts."""
+        if self.brake.fitted:
+            self.brake.release()  # energised: the brake output opens the brake
         target = (
             self._belief_steps + (demand_raw_counts - self._belief_counts) * self.steps_per_count
         )
@@ -165,10 +174,11 @@ class AxisPhysics:
 
     def idle(self) -> None:
         """One drive tick with the motor de-energised: no step is made (whatever the sensor
-        says); a loaded lift back-drives downward to its end stop."""
+        says); a loaded lift back-drives downward to its end stop until its brake holds."""
         self.motor_velocity_steps_s = 0.0
         drop = self._backdrive_au
-        if drop > 0.0 and self.true_position_au > self.neg_stop_au:
+        held = self.brake.hold_tick()
+        if drop > 0.0 and not held and self.true_position_au > self.neg_stop_au:
             position = max(self.neg_stop_au, self.true_position_au - drop)
             # the screw turns the rotor: the mechanics move without a commanded step
             self._origin_au += position - self.true_position_au
