@@ -30,6 +30,12 @@ stop:
   # `dockctl reset` (true), or is disabled once it stands still (false). The lifts carry the
   # segment on ball screws, which its weight can back-drive: they must keep their torque.
   hold_after_stop: {J1: false, J2: false, J3: true, J4: false, J5: false, J6: false, J7: true, J8: false}
+  # After every stop each joint's feedback (TPDO1) is watched this long: held by torque, held
+  # by its brake, still (released), or NOT HELD when its positions spread more than still_mm /
+  # still_deg (a 10 um grating line is 0.01 mm).
+  hold_window_s: 0.5
+  still_mm: 0.02
+  still_deg: 0.005
 
 timeouts:
   drive_heartbeat_period_s: 0.1  # written to 0x1017 of every drive

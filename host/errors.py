@@ -34,9 +34,13 @@ class PlanningError(DockctlError):
 
 
 class MotionAborted(DockctlError):
-    """Motion stopped by e-stop, fault, underrun or a monitor."""
+    """Motion stopped by e-stop, fault, underrun or a monitor.
+
+    ``alarm``: a line the operator must not miss (a lift not held after the stop), or None.
+    """
 
     exit_code = 3
+    alarm: str | None = None
 
 
 class BusError(DockctlError):

@@ -92,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             code = int(args.func(args) or 0)
     except MotionAborted as err:
+        if err.alarm:  # a lift not held: first and last line of what the command ends with
+            print(f"dockctl {args.command}: {err.alarm}", file=sys.stderr)
         _print_configs(args.command)
         print(f"dockctl {args.command}: {err}", file=sys.stderr)
         return err.exit_code

@@ -38,6 +38,7 @@ from dockctl.host.executor.operations import (
     resample_profile,
     run_stream,
 )
+from dockctl.host.executor.hold import hold_summary
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose, check_reachable, load_mechanism, load_scenario
 from dockctl.host.planning.output import load_plan
@@ -163,8 +164,15 @@ def _say(args, text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
+def _alarm(text: str) -> None:
+    """A line no operator may miss (a lift not held), on stderr even with --json."""
+    print(f"dockctl: {text}", file=sys.stderr, flush=True)
+
+
 def _session(args, bus, cfg, mech, rec) -> Session:
-    return Session(bus, cfg, mech, rec, backend_config=getattr(args, "drive_config", None))
+    s = Session(bus, cfg, mech, rec, backend_config=getattr(args, "drive_config", None))
+    s.alarm = _alarm
+    return s
 
 
 def _bring_up(session: Session, args, want_home: bool) -> None:
@@ -371,10 +379,14 @@ def run_estop(args) -> int:
     if bus.embedded:
         mech, cfg = load_mechanism(), load_machine_config()
         with Session(bus, cfg, mech, None) as s:
+            s.alarm = _alarm
             s.connect()
             s.safety.trip("operator e-stop (dockctl estop)")
             latency = s.estop_reaction()
-        out = {"sent": True, "latency_ms": latency * 1000, "bus": "embedded"}
+            verdicts = s.stop_verdicts
+        out = {"sent": True, "latency_ms": latency * 1000, "bus": "embedded",
+               "joints": {v.joint: v.to_json() for v in verdicts},
+               "after_stop": hold_summary(verdicts)}
     else:
         link = CanLink(open_bus(bus))
         try:
@@ -396,9 +408,12 @@ def run_estop(args) -> int:
         print(json.dumps(out))
     else:
         lat = out.get("latency_ms")
-        print("E-STOP sent" + (f"; drives stopped in {lat:.1f} ms" if lat else "")
-              + (f"; acknowledged by nodes {out['acknowledged_nodes']}"
-                 if "acknowledged_nodes" in out else ""))
+        # the quick stop acknowledged (EMCY 0x9000) is not a verified standstill: only the
+        # host that owns the drives watches their feedback afterwards
+        print("E-STOP sent" + (f"; quick stop acknowledged in {lat:.1f} ms" if lat else "")
+              + (f" by nodes {out['acknowledged_nodes']}"
+                 if "acknowledged_nodes" in out else "")
+              + (f"; after the stop: {out['after_stop']}" if out.get("after_stop") else ""))
     return 0
 
 

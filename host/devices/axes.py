@@ -43,7 +43,6 @@ logger = logging.getLogger(__name__)
 EDS_PATH = str(resources.files("dockctl.protocol") / "kyct_drive.eds")
 SDO_TIMEOUT_S = 1.0
 SDO_RETRIES = 3
-STILL_INTERVAL_S = 0.05
 #: Host heartbeat periods listened to for another master before the first frame is sent.
 MASTER_LISTEN_PERIODS = 3
 
@@ -254,6 +253,24 @@ class Axes:
             written = apply(access, self.drive_settings(j))
             logger.debug("%s configured: %s", d.joint, ", ".join(written) or "as it was")
 
+    def read_brakes(self) -> None:
+        """Read every drive's holding brake (0x2050:01 fitted, :02 engage time) by SDO.
+
+        A drive without the object (SDO abort) has no brake the host can count on.
+
+        Raises:
+            BusError: a drive did not answer.
+        """
+        for d, node in zip(self.drives, self.nodes, strict=True):
+            try:
+                brake = node.sdo[od.HOLDING_BRAKE]
+                d.brake_fitted = bool(brake[od.HB_FITTED].raw)
+                d.brake_engage_s = int(brake[od.HB_ENGAGE_TIME_MS].raw) / 1000.0
+            except canopen.SdoAbortedError:
+                d.brake_fitted, d.brake_engage_s = False, 0.0
+            except canopen.SdoCommunicationError as err:
+                raise _sdo_error(d, "holding brake read (0x2050)", err) from err
+
     def nmt(self, command: NmtCommandSpecifier) -> None:
         """Broadcast an NMT command to all nodes."""
         self.link.send_message(*NmtCommand(command, 0).encode())
@@ -331,35 +348,6 @@ class Axes:
             except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
                 raise _sdo_error(d, "ip buffer read (0x60C4:04)", err) from err
         return out
-
-    def wait_still(self, timeout_s: float, watchdog=None) -> list[str]:
-        """After a quick stop: read every live drive's position (0x6064) by SDO until it stops.
-
-        "Still" is decided on positions, not on state words: two reads
-        :data:`STILL_INTERVAL_S` apart that differ by at most one count, with the drive out of
-        OPERATION ENABLED. A FAULT drive whose motor still moved would show here. Returns the
-        joints not verified still within ``timeout_s``.
-        """
-        deadline = time.monotonic() + timeout_s
-        last: dict[str, int] = {}
-        pending = [(d, n) for d, n in zip(self.drives, self.nodes, strict=True) if self.alive(d)]
-        while pending and time.monotonic() < deadline:
-            moving = []
-            for d, node in pending:
-                try:
-                    counts = int(node.sdo[od.POSITION_ACTUAL_VALUE].raw)
-                    sw = int(node.sdo[od.STATUSWORD].raw)
-                except (canopen.SdoCommunicationError, canopen.SdoAbortedError):
-                    moving.append((d, node))
-                    continue
-                enabled = (sw & 0x6F) == 0x27  # OPERATION ENABLED: still commanded
-                if enabled or d.joint not in last or abs(counts - last[d.joint]) > 1:
-                    moving.append((d, node))
-                last[d.joint] = counts
-            pending = moving
-            if pending:
-                time.sleep(STILL_INTERVAL_S)
-        return [d.joint for d, _ in pending]
 
     def disable(self, hold: Sequence[bool] = ()) -> list[str]:
         """Controlword disable voltage by SDO to every live drive not held; returns those.

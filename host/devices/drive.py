@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -31,6 +32,9 @@ from dockctl.protocol.pdo import (
 from dockctl.protocol.scaling import AxisScaling
 
 logger = logging.getLogger(__name__)
+
+#: TPDO1 frames kept per drive (10 s at the 10 ms default period): what a stop is judged on
+FEEDBACK_HISTORY = 1000
 
 
 @dataclass(frozen=True)
@@ -94,6 +98,11 @@ class RemoteDrive:
         self.estop_ack_s: float | None = None  # frame time of the drive's e-stop report
         self.decode_errors = 0
         self.feedback_gaps = 0  # TPDO1 frames missing by the period counter
+        #: the last TPDO1 frames, oldest first (frame time order)
+        self.history: deque[Feedback] = deque(maxlen=FEEDBACK_HISTORY)
+        #: the drive's holding brake as read at connect (0x2050; None: not read yet)
+        self.brake_fitted: bool | None = None
+        self.brake_engage_s = 0.0
         self._cob = {
             cob_id(Function.TPDO1, node_id): self._on_tpdo1,
             cob_id(Function.TPDO2, node_id): self._on_tpdo2,
@@ -139,6 +148,7 @@ class RemoteDrive:
                 if 1 < step < 64:  # frames lost (a larger jump is the counter's restart)
                     self.feedback_gaps += step - 1
             self.feedback = fb
+            self.history.append(fb)
             self._set_status(msg.statusword)
             self._cond.notify_all()
         if self._on_feedback is not None:
@@ -184,6 +194,11 @@ class RemoteDrive:
     def homed(self) -> bool:
         sw = self.statusword
         return sw is not None and bool(sw & SW_HOMED)
+
+    def feedback_after(self, frame_s: float) -> list[Feedback]:
+        """The kept TPDO1 frames stamped later than ``frame_s`` (bus time), oldest first."""
+        with self._cond:
+            return [fb for fb in self.history if fb.frame_s > frame_s]
 
     @property
     def position(self) -> float | None:

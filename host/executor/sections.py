@@ -173,13 +173,18 @@ class HomingSection:
 
 @dataclass(frozen=True)
 class StopSection:
-    """``stop`` (optional): per joint, stay in QUICK STOP ACTIVE, holding, after an e-stop.
+    """``stop`` (optional): which joints hold after an e-stop, and how a stop is verified.
 
     Default: the lifts (J3/J7: a de-energised ball screw under the segment's weight
-    back-drives) hold, the others are released.
+    back-drives) stay in QUICK STOP ACTIVE, holding; the others are released. After every
+    stop each joint's TPDO1 positions are watched for ``hold_window_s`` (frame time): a joint
+    whose positions spread more than ``still_mm`` / ``still_deg`` in that window is NOT HELD.
     """
 
     hold_after_stop: tuple[bool, ...] = tuple(j.carries_load for j in JOINTS)
+    hold_window_s: float = 0.5
+    still_mm: float = 0.02
+    still_deg: float = 0.005
 
     @classmethod
     def from_section(cls, st: Section) -> StopSection:
@@ -191,8 +196,14 @@ class StopSection:
                 raise hs.error(name, f"expected true or false, got {value!r}")
             hold.append(value)
         hs.finish()
+        d = cls()
+        out = cls(tuple(hold),
+                  hold_window_s=st.float("hold_window_s", d.hold_window_s, minval=0.1,
+                                         maxval=10.0),
+                  still_mm=st.float("still_mm", d.still_mm, above=0.0, maxval=1.0),
+                  still_deg=st.float("still_deg", d.still_deg, above=0.0, maxval=1.0))
         st.finish()
-        return cls(tuple(hold))
+        return out
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,10 @@ from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.state import Machine, MachineEvent, StateChange
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import VIRTUAL_DRIVES_CONFIG, MachineConfig
+from dockctl.host.executor.hold import HoldVerdict, hold_summary, lift_alarm
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
 from dockctl.host.executor.safety import Safety
+from dockctl.host.executor.stop_verify import brake_warnings, verify_stop
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import Direction, EventKind, NullRecorder
 from dockctl.host.transport.bus import BusConfig, load_embedded_backend, open_bus
@@ -32,7 +34,6 @@ from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
 
 logger = logging.getLogger(__name__)
 
-STANDSTILL_TIMEOUT_S = 5.0  # quick stop from 20 mm/s at the quick-stop deceleration: < 2 s
 
 
 def monitor_limits(cfg: MachineConfig) -> MonitorLimits:
@@ -90,6 +91,10 @@ class Session:
         self.monitor.previous_master_until_s = self._previous_master_until_s
         self.watchdog = Watchdog(self.link.clock, self.axes.drives, self.limits, self.safety)
         self.estop_latency_s: float | None = None
+        #: what held each joint after the last stop, from its feedback (empty before one)
+        self.stop_verdicts: list[HoldVerdict] = []
+        #: where a line no operator may miss goes (the CLI prints it on stderr)
+        self.alarm = lambda text: logger.error("%s", text)
         self._enabled_here = False
 
     def _previous_master_until_s(self) -> float | None:
@@ -110,6 +115,10 @@ class Session:
         """Heartbeats, identity, configuration, NMT start: the machine is CONNECTED."""
         self.axes.connect()
         self.axes.configure()
+        self.axes.read_brakes()
+        for line in brake_warnings(self.axes, self.cfg):
+            self.recorder.event(EventKind.WARNING, line)
+            self.alarm(line)
         self.axes.start()
         self.machine.handle(MachineEvent.CONNECT, "all eight drives answered")
 
@@ -170,15 +179,18 @@ class Session:
 
     # ---- e-stop -----------------------------------------------------------------------------
     def estop_reaction(self) -> float:
-        """After a trip: wait for every drive's report, verify standstill, then disable.
+        """After a trip: wait for every drive's report, then verify what holds each joint.
 
         Everything is timed on frame timestamps: the latency is from the e-stop frame's send
         stamp to the last drive's EMCY 0x9000 (or, for a drive whose power stage was off, its
         PRE-OPERATIONAL heartbeat after the frame). The wait ends when every live drive has
         reported or when the host has handled frames stamped ``estop_timeout_s`` after the
-        frame (a receive backlog makes no report look missing). "Stopped" means the positions
-        stopped, read back from the drives. Joints with ``hold_after_stop`` (the lifts) stay
-        in QUICK STOP ACTIVE, holding, until ``dockctl reset``; the others are disabled.
+        frame (a receive backlog makes no report look missing). Then
+        :func:`~dockctl.host.executor.stop_verify.verify_stop`: the drives report again (NMT
+        start), the joints without ``hold_after_stop`` are disabled once settled, and each
+        joint is judged on its TPDO1 feedback: held by torque, held by brake, still
+        (released), or NOT HELD with its speed. "Stopped" and "holding" are recorded only of
+        what the feedback showed; a lift not held raises the alarm.
 
         Returns:
             The latency in s (inf if a drive did not report or the stop was someone else's).
@@ -186,25 +198,44 @@ class Session:
         sent = self.safety.estop_sent_s or wall_time_s()
         missing, earlier, latency = self._wait_estop_reports(sent)
         self.estop_latency_s = latency
-        moving: list[str] = []
         released: list[str] = []
+        verdicts: list[HoldVerdict] = []
         if self.axes.nodes:
-            moving = self.axes.wait_still(STANDSTILL_TIMEOUT_S, self.watchdog)
-            released = self.axes.disable(hold=self.cfg.stop.hold_after_stop)
-        if moving:
-            self.recorder.event(EventKind.WARNING,
-                                f"not verified still: {', '.join(moving)}")
-        if missing:
-            reason = f"no e-stop report from {', '.join(missing)}"
+            released, verdicts = verify_stop(self.axes, self.cfg, self.link.clock)
+        self.stop_verdicts = verdicts
+        for v in verdicts:
+            if not v.still:
+                self.recorder.event(EventKind.WARNING, f"after the stop: {v.text()}",
+                                    joint=v.joint)
+        alarm = lift_alarm(verdicts)
+        if alarm:
+            self.alarm(alarm)
+        moving = [v.text() for v in verdicts if not v.still]
+        parts = [f"no e-stop report from {', '.join(missing)}"] if missing else []
+        parts += moving
+        if parts:
+            reason = "; ".join(parts)
         elif earlier:
             reason = "all drives stopped (on an e-stop already on the bus)"
         else:
             reason = "all drives stopped"
-        held = [d.joint for j, d in enumerate(self.axes.drives) if self.cfg.stop.hold_after_stop[j]]
         self.recorder.event(EventKind.ESTOP, reason,
                             latency_ms=None if missing or earlier else latency * 1000.0,
-                            disabled=released, holding=held)
+                            disabled=released, holding=[v.joint for v in verdicts if v.held],
+                            not_held=[v.joint for v in verdicts if not v.still],
+                            joints={v.joint: v.to_json() for v in verdicts},
+                            summary=hold_summary(verdicts))
         return latency
+
+    def stop_message(self, text: str) -> MotionAborted:
+        """``text`` with what held each joint after the stop, as the CLI's last line; a lift
+        not held leads it in upper case (the error's ``alarm``)."""
+        if self.stop_verdicts:
+            text = f"{text}; after the stop: {hold_summary(self.stop_verdicts)}"
+        alarm = lift_alarm(self.stop_verdicts)
+        err = MotionAborted(f"{alarm}. {text}" if alarm else text)
+        err.alarm = alarm
+        return err
 
     def _wait_estop_reports(self, sent_s: float) -> tuple[list[str], bool, float]:
         """(joints that never reported, whether the stop was on an earlier e-stop, latency s)."""
@@ -287,12 +318,12 @@ def motion_guard(session: Session, what: str) -> Iterator[None]:
     except KeyboardInterrupt:
         session.safety.trip(f"operator interrupt during {what}")
         session.estop_reaction()
-        raise MotionAborted(f"{what} interrupted: E-STOP") from None
+        raise session.stop_message(f"{what} interrupted: E-STOP") from None
     except (MotionAborted, BusError) as err:
         session.safety.trip(str(err))
         session.estop_reaction()
         reason = session.safety.tripped.reason if session.safety.tripped else str(err)
-        raise MotionAborted(f"{what} aborted: {reason}") from err
+        raise session.stop_message(f"{what} aborted: {reason}") from err
     if session.safety.tripped is not None:
         session.estop_reaction()
-        raise MotionAborted(f"{what} aborted: {session.safety.tripped.reason}")
+        raise session.stop_message(f"{what} aborted: {session.safety.tripped.reason}")

@@ -1,0 +1,132 @@
+"""The hold verdict after a stop (host/executor/hold.py), a pure function of a window of
+feedback: positions on frame timestamps and the statusword."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from dockctl.host.executor.hold import (
+    Hold,
+    HoldSample,
+    HoldWatch,
+    classify_hold,
+    hold_summary,
+    lift_alarm,
+)
+from dockctl.protocol.cia402 import SW_BRAKE_ENGAGED, SW_TARGET_REACHED, State, statusword_for
+
+PERIOD_S = 0.01
+QSA = statusword_for(State.QUICK_STOP_ACTIVE) | SW_TARGET_REACHED
+FAULT = statusword_for(State.FAULT)
+DISABLED = statusword_for(State.SWITCH_ON_DISABLED)
+STILL_MM = 0.02
+
+
+def window(positions, statusword: int, t0: float = 100.0) -> list[HoldSample]:
+    return [HoldSample(t0 + i * PERIOD_S, float(p), statusword) for i, p in enumerate(positions)]
+
+
+def grating(mm: np.ndarray) -> np.ndarray:
+    """Positions as a 10 µm grating reports them."""
+    return np.floor(mm / 0.01) * 0.01
+
+
+def test_still_and_energised_is_held_by_torque() -> None:
+    v = classify_hold("J3", "mm", window([5.0] * 50, QSA), STILL_MM, lift=True)
+    assert v.hold is Hold.TORQUE and v.held and v.still
+    assert v.speed_per_s == 0.0 and v.moved == 0.0 and v.frames == 50
+    assert v.text() == "J3 held by torque"
+
+
+def test_still_with_the_brake_engaged_is_held_by_brake() -> None:
+    v = classify_hold("J3", "mm", window([5.0, 5.01, 5.0, 5.0], FAULT | SW_BRAKE_ENGAGED),
+                      STILL_MM, lift=True)
+    assert v.hold is Hold.BRAKE and v.state == State.FAULT.value
+
+
+def test_still_without_torque_or_brake_is_released() -> None:
+    v = classify_hold("J1", "mm", window([1.0] * 10, DISABLED), STILL_MM)
+    assert v.hold is Hold.RELEASED and v.still and not v.held
+
+
+def test_a_sinking_lift_is_not_held_with_its_speed() -> None:
+    t = np.arange(50) * PERIOD_S
+    v = classify_hold("J3", "mm", window(grating(5.0 - 2.0 * t), FAULT), STILL_MM, lift=True)
+    assert v.hold is Hold.NOT_HELD and not v.still
+    assert v.speed_per_s == pytest.approx(-2.0, abs=0.05)
+    assert v.moved == pytest.approx(0.98, abs=0.02)
+    assert v.text() == f"J3 NOT HELD (moving {v.speed_per_s:+.2f} mm/s)"
+
+
+def test_moving_is_not_held_even_when_energised_or_braked() -> None:
+    t = np.arange(50) * PERIOD_S
+    for word in (QSA, FAULT | SW_BRAKE_ENGAGED):
+        v = classify_hold("J7", "mm", window(grating(3.0 - 0.1 * t), word), STILL_MM)
+        assert v.hold is Hold.NOT_HELD, word  # 0.05 mm in the window: more than 0.02
+
+
+def test_one_grating_line_of_flicker_is_still() -> None:
+    v = classify_hold("J3", "mm", window([5.0, 5.01] * 25, QSA), STILL_MM)
+    assert v.hold is Hold.TORQUE
+
+
+def test_rotary_units() -> None:
+    t = np.arange(50) * PERIOD_S
+    v = classify_hold("J4", "deg", window(1.0 + 0.5 * t, DISABLED), 0.005)
+    assert v.hold is Hold.NOT_HELD and v.text() == "J4 NOT HELD (moving +0.50 deg/s)"
+
+
+def test_no_feedback_is_not_verified() -> None:
+    assert classify_hold("J3", "mm", [], STILL_MM).hold is Hold.NOT_VERIFIED
+    one = classify_hold("J3", "mm", window([1.0], QSA), STILL_MM)
+    assert one.hold is Hold.NOT_VERIFIED and one.text() == "J3 NOT VERIFIED (no feedback)"
+
+
+def test_the_watch_starts_when_the_ramp_has_ended() -> None:
+    """Frames of the quick-stop ramp (bit 10 = 0) are not judged; the window starts at the
+    first standstill frame and lasts window_s."""
+    w = HoldWatch("J3", "mm", STILL_MM, window_s=0.2, brake_engage_s=None, lift=True)
+    ramp = statusword_for(State.QUICK_STOP_ACTIVE)
+    for i, p in enumerate(np.linspace(4.0, 5.0, 10)):
+        w.feed(HoldSample(i * PERIOD_S, float(p), ramp))
+    assert w.start_s is None
+    for i in range(10, 60):
+        w.feed(HoldSample(i * PERIOD_S, 5.0, QSA))
+    assert w.done and w.start_s == pytest.approx(0.1)
+    assert w.verdict().hold is Hold.TORQUE and w.verdict().frames == 21
+
+
+def test_the_watch_waits_for_the_brake() -> None:
+    """Power off with a brake fitted: the window starts when bit 14 reports it engaged."""
+    w = HoldWatch("J3", "mm", STILL_MM, window_s=0.2, brake_engage_s=0.03, lift=True)
+    for i in range(4):  # engaging: the lift sinks 2 mm/s for 30 ms
+        w.feed(HoldSample(i * PERIOD_S, 5.0 - 0.02 * i, FAULT))
+    for i in range(4, 40):
+        w.feed(HoldSample(i * PERIOD_S, 4.94, FAULT | SW_BRAKE_ENGAGED))
+    assert w.start_s == pytest.approx(0.04)
+    assert w.verdict().hold is Hold.BRAKE
+
+
+def test_the_watch_judges_a_brake_that_never_reports() -> None:
+    w = HoldWatch("J3", "mm", STILL_MM, window_s=0.2, brake_engage_s=0.03, lift=True)
+    for i in range(100):
+        w.feed(HoldSample(i * PERIOD_S, 5.0 - 0.02 * i, FAULT))
+    assert w.done and w.start_s == pytest.approx(0.24)  # 30 ms + the 200 ms margin, then on
+    v = w.verdict()
+    assert v.hold is Hold.NOT_HELD and v.speed_per_s == pytest.approx(-2.0, abs=0.01)
+
+
+def test_summary_and_alarm() -> None:
+    held = classify_hold("J3", "mm", window([5.0] * 5, QSA), STILL_MM, lift=True)
+    free = classify_hold("J1", "mm", window([1.0] * 5, DISABLED), STILL_MM)
+    t = np.arange(50) * PERIOD_S
+    sinking = classify_hold("J7", "mm", window(grating(5.0 - 2.0 * t), FAULT), STILL_MM,
+                            lift=True)
+    assert hold_summary([free, held]) == "J1 still (released), J3 held by torque"
+    assert lift_alarm([free, held]) is None
+    assert lift_alarm([free, held, sinking]) == (
+        f"LIFT J7 NOT HELD (MOVING {sinking.speed_per_s:+.2f} MM/S)")
+    assert lift_alarm([dataclasses.replace(sinking, lift=False)]) is None
