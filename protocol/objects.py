@@ -146,6 +146,7 @@ AP_MICROSTEPS = 5  # UNSIGNED16 microsteps per full step
 AP_MAX_STEP_RATE = 6  # UNSIGNED32 microsteps/s
 AP_FEEDBACK_QUANTUM_COUNTS = 7  # UNSIGNED32 feedback resolution (grating 10 µm = 10 counts)
 AP_AXIS_KIND = 8  # UNSIGNED8 0 linear, 1 rotary
+AP_TRUE_POSITION_COUNTS = 9  # INTEGER32 ro: where the simulated axis really is (ground truth)
 HOLDING_BRAKE = 0x2050  # RECORD, read-only: the axis' spring-applied holding brake
 HB_FITTED = 1  # UNSIGNED8 1: a holding brake is fitted and wired to the drive's brake output
 HB_ENGAGE_TIME_MS = 2  # UNSIGNED16 ms from power stage off to the brake holding

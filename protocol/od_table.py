@@ -264,6 +264,7 @@ OBJECTS: tuple[Obj, ...] = (
         (od.AP_MAX_STEP_RATE, e("Maximum step rate", U32, "rw", 64000, unit="microsteps/s")),
         (od.AP_FEEDBACK_QUANTUM_COUNTS, e("Feedback quantum", U32, "rw", 10, unit="counts")),
         (od.AP_AXIS_KIND, e("Axis kind", U8, "rw", 0)),
+        (od.AP_TRUE_POSITION_COUNTS, e("True position", I32, "ro", 0, unit="counts")),
     ),
     var(od.HOMING_TIMEOUT, "Homing timeout", U32, "rw", 0, unit="ms"),
     group(

@@ -42,6 +42,7 @@ K_DRIVE_CLOCK = (od.DRIVE_CLOCK, 0)
 K_DIGITAL_INPUTS = (od.DIGITAL_INPUTS, 0)
 K_SYNC_CYCLE = (od.COMMUNICATION_CYCLE_PERIOD, 0)
 K_BRAKE_ENGAGED = (od.HOLDING_BRAKE, od.HB_ENGAGED)
+K_TRUE_POSITION = (od.AXIS_PHYSICS, od.AP_TRUE_POSITION_COUNTS)
 
 _LIVE_KEYS = frozenset(
     {
@@ -56,6 +57,7 @@ _LIVE_KEYS = frozenset(
         K_DRIVE_CLOCK,
         K_DIGITAL_INPUTS,
         K_BRAKE_ENGAGED,
+        K_TRUE_POSITION,
         (od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_POSITION),
     }
 ) | {(od.IP_DIAGNOSTICS, s) for s in range(1, 6)}
@@ -96,6 +98,7 @@ _LIVE_GETTERS: dict[tuple[int, int], Callable[[Any], int]] = {
     K_DRIVE_CLOCK: lambda d: (d.drive_ticks * d.tick_us) & 0xFFFF_FFFF,
     K_DIGITAL_INPUTS: _digital_inputs,
     K_BRAKE_ENGAGED: lambda d: 1 if d.physics.brake.engaged else 0,
+    K_TRUE_POSITION: lambda d: round(d.physics.true_position_au * d.physics.counts_per_au),
     (od.IP_DIAGNOSTICS, od.IP_DIAG_BUFFER_FILL): lambda d: len(d.ip.queue),
     (od.IP_DIAGNOSTICS, od.IP_DIAG_NEXT_SLOT): lambda d: d.ip.next_slot & 0xFFFF,
     (od.IP_DIAGNOSTICS, od.IP_DIAG_APPLIED_SLOT): lambda d: d.ip.applied_slot & 0xFFFF,

@@ -5,7 +5,8 @@ download to the drive's fault-injection object 0x2020 (docs/protocol.md §13), a
 process, or frames on the bus from a process of their own (``flood.py``). Every time here is a
 frame timestamp (wall clock, the time base python-can stamps received frames with), read from
 the dock's own recording: the drive's SDO acknowledgement of the injection, the host's e-stop
-frame, and the SDO position reads by which the host verified each drive still.
+frame, and the position feedback (TPDO1, or SDO reads of 0x6064) by which the host verified each
+drive still.
 """
 
 from __future__ import annotations
@@ -92,7 +93,7 @@ class FaultTimes:
 
     injected_s: float | None  # the drive's SDO acknowledgement of the injection
     tripped_s: float | None  # the host's e-stop frame
-    still_s: float | None  # the position read that verified the last drive still
+    still_s: float | None  # the last change of any drive's position after the e-stop
 
 
 def _is_ack(frame, node: int | None, sub: int | None) -> bool:
@@ -115,11 +116,17 @@ def fault_times(rec, node: int | None = None, sub: int | None = None) -> FaultTi
         last: dict[int, tuple[int, float]] = {}  # node -> (counts, time it first read so)
         for f in frames:
             d = f.data
-            if (f.bus_time_s > tripped and 0x581 <= f.arbitration_id <= 0x588 and len(d) == 8
-                    and d[0] == 0x43 and d[1] | d[2] << 8 == POSITION_ACTUAL_VALUE):
+            if f.bus_time_s <= tripped or f.direction is not Direction.RX or len(d) != 8:
+                continue
+            if (0x581 <= f.arbitration_id <= 0x588 and d[0] == 0x43
+                    and d[1] | d[2] << 8 == POSITION_ACTUAL_VALUE):
                 n, counts = f.arbitration_id - 0x580, int.from_bytes(d[4:8], "little", signed=True)
-                if n not in last or abs(counts - last[n][0]) > 1:
-                    last[n] = (counts, f.bus_time_s)
+            elif 0x181 <= f.arbitration_id <= 0x188:  # TPDO1 (the host watches it after a stop)
+                n, counts = f.arbitration_id - 0x180, int.from_bytes(d[0:4], "little", signed=True)
+            else:
+                continue
+            if n not in last or abs(counts - last[n][0]) > 1:
+                last[n] = (counts, f.bus_time_s)
         if last:
             still = max(t for _, t in last.values())
     return FaultTimes(injected, tripped, still)

@@ -136,3 +136,12 @@ def test_brake_config() -> None:
         config_from_dict({"axes": {"J3": {"brake": "yes"}}})
     with pytest.raises(ConfigError, match="brake_engage_time_s"):
         config_from_dict({"axes": {"J3": {"brake": True, "brake_engage_time_s": 5}}})
+
+
+def test_the_true_position_object_is_the_ground_truth(rig_factory) -> None:
+    rig = rig_factory(braked(brake=False))
+    rig.step(500)  # never enabled: sinking at 4 mm/s
+    truth = rig.sdo_read(NODE, od.AXIS_PHYSICS, od.AP_TRUE_POSITION_COUNTS, signed=True)
+    # the SDO exchange itself takes a few ticks (4 µm each)
+    assert truth == pytest.approx(rig.drives.true_position("J3") * 1000, abs=20)
+    assert truth == pytest.approx(-2000, abs=30)
