@@ -20,10 +20,10 @@ from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.state import Machine, MachineEvent, StateChange
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import VIRTUAL_DRIVES_CONFIG, MachineConfig
-from dockctl.host.executor.hold import HoldVerdict, hold_summary, lift_alarm
+from dockctl.host.executor.hold import HoldVerdict
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
 from dockctl.host.executor.safety import Safety
-from dockctl.host.executor.stop_verify import brake_warnings, verify_stop
+from dockctl.host.executor.stop_verify import brake_warnings, record_stop, stop_error, verify_stop
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import Direction, EventKind, NullRecorder
 from dockctl.host.transport.bus import BusConfig, load_embedded_backend, open_bus
@@ -203,39 +203,15 @@ class Session:
         if self.axes.nodes:
             released, verdicts = verify_stop(self.axes, self.cfg, self.link.clock)
         self.stop_verdicts = verdicts
-        for v in verdicts:
-            if not v.still:
-                self.recorder.event(EventKind.WARNING, f"after the stop: {v.text()}",
-                                    joint=v.joint)
-        alarm = lift_alarm(verdicts)
+        alarm = record_stop(self.recorder, verdicts, missing, earlier, latency, released,
+                            connected=bool(self.axes.nodes))
         if alarm:
             self.alarm(alarm)
-        moving = [v.text() for v in verdicts if not v.still]
-        parts = [f"no e-stop report from {', '.join(missing)}"] if missing else []
-        parts += moving
-        if parts:
-            reason = "; ".join(parts)
-        elif earlier:
-            reason = "all drives stopped (on an e-stop already on the bus)"
-        else:
-            reason = "all drives stopped"
-        self.recorder.event(EventKind.ESTOP, reason,
-                            latency_ms=None if missing or earlier else latency * 1000.0,
-                            disabled=released, holding=[v.joint for v in verdicts if v.held],
-                            not_held=[v.joint for v in verdicts if not v.still],
-                            joints={v.joint: v.to_json() for v in verdicts},
-                            summary=hold_summary(verdicts))
         return latency
 
     def stop_message(self, text: str) -> MotionAborted:
-        """``text`` with what held each joint after the stop, as the CLI's last line; a lift
-        not held leads it in upper case (the error's ``alarm``)."""
-        if self.stop_verdicts:
-            text = f"{text}; after the stop: {hold_summary(self.stop_verdicts)}"
-        alarm = lift_alarm(self.stop_verdicts)
-        err = MotionAborted(f"{alarm}. {text}" if alarm else text)
-        err.alarm = alarm
-        return err
+        """``text`` with what held each joint after the stop (the CLI's last line)."""
+        return stop_error(text, self.stop_verdicts)
 
     def _wait_estop_reports(self, sent_s: float) -> tuple[list[str], bool, float]:
         """(joints that never reported, whether the stop was on an earlier e-stop, latency s)."""

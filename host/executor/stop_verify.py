@@ -17,7 +17,15 @@ from __future__ import annotations
 
 import logging
 
-from dockctl.host.executor.hold import HoldVerdict, HoldWatch, observe_holds
+from dockctl.host.errors import MotionAborted
+from dockctl.host.executor.hold import (
+    HoldVerdict,
+    HoldWatch,
+    hold_summary,
+    lift_alarm,
+    observe_holds,
+)
+from dockctl.host.recording import EventKind
 from dockctl.host.transport.clock import wall_time_s
 from dockctl.protocol.frames import NmtCommandSpecifier
 from dockctl.protocol.joints import JOINTS
@@ -77,3 +85,44 @@ def brake_warnings(axes, cfg) -> list[str]:
     return [f"{d.joint} has no holding brake (0x2050:01 = 0): if its drive loses torque "
             "(a fault, a reset, a power loss) the segment's weight drives it down"
             for j, d in enumerate(axes.drives) if is_lift(cfg, j) and not d.brake_fitted]
+
+
+def record_stop(recorder, verdicts: list[HoldVerdict], missing: list[str], earlier: bool,
+                latency_s: float, released: list[str], connected: bool = True) -> str | None:
+    """The e-stop event: "all drives stopped" only if every joint was verified still, else
+    what was not (and which drives never reported); a warning per joint not verified still.
+
+    Returns:
+        The lift alarm (upper case), or None.
+    """
+    for v in verdicts:
+        if not v.still:
+            recorder.event(EventKind.WARNING, f"after the stop: {v.text()}", joint=v.joint)
+    parts = [f"no e-stop report from {', '.join(missing)}"] if missing else []
+    parts += [v.text() for v in verdicts if not v.still]
+    if not connected:
+        parts.append("drives not connected: nothing verified")
+    if parts:
+        reason = "; ".join(parts)
+    elif earlier:
+        reason = "all drives stopped (on an e-stop already on the bus)"
+    else:
+        reason = "all drives stopped"
+    recorder.event(EventKind.ESTOP, reason,
+                   latency_ms=None if missing or earlier else latency_s * 1000.0,
+                   disabled=released, holding=[v.joint for v in verdicts if v.held],
+                   not_held=[v.joint for v in verdicts if not v.still],
+                   joints={v.joint: v.to_json() for v in verdicts},
+                   summary=hold_summary(verdicts))
+    return lift_alarm(verdicts)
+
+
+def stop_error(text: str, verdicts: list[HoldVerdict]) -> MotionAborted:
+    """``text`` with what held each joint after the stop; a lift not held leads it in upper
+    case and is the error's ``alarm`` (the CLI prints it first and last)."""
+    if verdicts:
+        text = f"{text}; after the stop: {hold_summary(verdicts)}"
+    alarm = lift_alarm(verdicts)
+    err = MotionAborted(f"{alarm}. {text}" if alarm else text)
+    err.alarm = alarm
+    return err

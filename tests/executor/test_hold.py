@@ -130,3 +130,20 @@ def test_summary_and_alarm() -> None:
     assert lift_alarm([free, held, sinking]) == (
         f"LIFT J7 NOT HELD (MOVING {sinking.speed_per_s:+.2f} MM/S)")
     assert lift_alarm([dataclasses.replace(sinking, lift=False)]) is None
+
+
+def test_the_stop_error_says_it_per_joint_and_a_dropping_lift_loudest() -> None:
+    from dockctl.host.executor.stop_verify import stop_error
+
+    held = classify_hold("J7", "mm", window([5.0] * 5, QSA), STILL_MM, lift=True)
+    t = np.arange(50) * PERIOD_S
+    sinking = classify_hold("J3", "mm", window(grating(5.0 - 2.0 * t), FAULT), STILL_MM,
+                            lift=True)
+    calm = stop_error("dock aborted: J3: stall", [held])
+    assert str(calm) == "dock aborted: J3: stall; after the stop: J7 held by torque"
+    assert calm.alarm is None and calm.exit_code == 3
+    loud = stop_error("dock aborted: J3: stall", [sinking, held])
+    assert loud.alarm == f"LIFT J3 NOT HELD (MOVING {sinking.speed_per_s:+.2f} MM/S)"
+    assert str(loud).startswith(loud.alarm + ". dock aborted")
+    assert str(loud).endswith("J3 NOT HELD (moving "
+                              f"{sinking.speed_per_s:+.2f} mm/s), J7 held by torque")

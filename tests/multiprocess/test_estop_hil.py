@@ -110,7 +110,10 @@ def test_interrupt_of_the_dock_is_an_estop(sig, axes, mech, module_dir):
         b.close()
     assert rc == 3, why
     assert "Traceback" not in stderr
-    assert stderr.strip().splitlines()[-1] == "dockctl dock: dock interrupted: E-STOP", stderr
+    last = stderr.strip().splitlines()[-1]
+    # the last line says what held each joint after the stop, read from its feedback
+    assert last.startswith("dockctl dock: dock interrupted: E-STOP; after the stop: "), stderr
+    assert "J3 held by torque" in last and "J7 held by torque" in last, last
     rec = read_recording(rec_path)
     assert not rec.salvaged, rec.salvage_reason
     assert "operator interrupt" in first_estop(rec).reason
