@@ -33,7 +33,6 @@ from dockctl.protocol.cia402 import (
     state_from_statusword,
 )
 from dockctl.protocol.errors import DecodeError
-from scipy.stats import linregress
 
 #: after the power stage turned off, how long past the brake's engage time the host waits
 #: for the drive to report it engaged before it judges the joint anyway
@@ -133,7 +132,10 @@ def classify_hold(joint: str, unit: str, samples: Sequence[HoldSample], still: f
     t = np.array([s.frame_s for s in samples])
     p = np.array([s.position for s in samples])
     span_s = float(t[-1] - t[0])
-    speed = float(linregress(t, p).slope) if span_s > 0.0 else 0.0
+    # the least-squares slope (scipy.stats.linregress's, without its import cost at every
+    # verb's start-up); exactly 0 for positions that do not change
+    dt = t - t.mean()
+    speed = float(np.dot(dt, p - p.mean()) / np.dot(dt, dt)) if span_s > 0.0 else 0.0
     moved = float(np.ptp(p))
     word = samples[-1].statusword
     state = _state(word)
