@@ -266,8 +266,17 @@ OBJECTS: tuple[Obj, ...] = (
         (od.AP_MAX_STEP_RATE, e("Maximum step rate", U32, "rw", 64000, unit="microsteps/s")),
         (od.AP_FEEDBACK_QUANTUM_COUNTS, e("Feedback quantum", U32, "rw", 10, unit="counts")),
         (od.AP_AXIS_KIND, e("Axis kind", U8, "rw", 0)),
+        (od.AP_TRUE_POSITION_COUNTS, e("True position", I32, "ro", 0, unit="counts")),
     ),
     var(od.HOMING_TIMEOUT, "Homing timeout", U32, "rw", 0, unit="ms"),
+    group(
+        od.HOLDING_BRAKE,
+        "Holding brake",
+        ObjectType.RECORD,
+        (od.HB_FITTED, e("Brake fitted", U8, "ro", 0)),
+        (od.HB_ENGAGE_TIME_MS, e("Brake engage time", U16, "ro", 0, unit="ms")),
+        (od.HB_ENGAGED, e("Brake engaged", U8, "ro", 0)),
+    ),
     group(
         od.ESTOP_LATCH,
         "E-stop latch",
