@@ -44,6 +44,10 @@ _VOLTAGE_ON = frozenset(
         State.FAULT_REACTION_ACTIVE,
     }
 )
+#: states in which the motor follows the demand (a stop ramp starts from the motor there)
+_MOVING_STATES = frozenset(
+    {State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE, State.FAULT_REACTION_ACTIVE}
+)
 _MODE_VALUES = {m.value: m for m in OpMode}
 _HOMING_METHODS = {m.value: m for m in HomingMethod}
 _ABORT_CODES = (EmcyCode.NETWORK_ESTOP, EmcyCode.HOST_HEARTBEAT_LOST)
@@ -248,6 +252,20 @@ class Cia402Application(OperatingModes):
             self.ramp_down = self.demand_velocity != 0.0  # ramp at 0x6084, then power off
         elif number in (7, 9, 10, 11, 13):
             self._stop_modes()
+            if number == 11:
+                self._stop_from_motor()
+
+    def _stop_from_motor(self) -> None:
+        """A stop ramp (quick stop, fault reaction) starts no faster than the motor turns: a
+        demand that ran ahead of a motor at its step-rate limit is braked from the motor's
+        speed, not from a speed the axis never had (which ran the motor on for the demand's
+        whole stopping distance), and a demand already at rest stays at rest."""
+        _, motor = self.physics.motor_state_counts()
+        demand = self.demand_velocity
+        if demand * motor <= 0.0:
+            self.demand_velocity = 0.0
+        elif abs(motor) < abs(demand):
+            self.demand_velocity = motor
 
     def _stop_modes(self) -> None:
         self.homing = None
@@ -268,10 +286,13 @@ class Cia402Application(OperatingModes):
     # ----------------------------------------------------------------- faults and reactions
     def fault(self, code: EmcyCode, detail: int = 0, slot: int | None = None) -> None:
         """Latch a fault: transition 13, 0x603F, EMCY in the same tick, the fault reaction."""
+        moving = self.sm.state in _MOVING_STATES
         if self.sm.fault() is None:
             return
         self.error_code = code
         self._stop_modes()
+        if moving:
+            self._stop_from_motor()
         if code in _UNHOMING:
             self.homed = False
         self._emcy(code, detail, slot)

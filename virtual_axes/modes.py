@@ -231,5 +231,13 @@ class OperatingModes:
                 self.demand, self.demand_velocity, self._quick_stop_decel(), self.tick_s
             )
             return
-        self.demand_velocity = (position - self.demand) * self.tick_hz
-        self.demand = position
+        # 0x607F caps the demand's speed as in profile position: a jump in the setpoints is
+        # followed at that speed (the demand lags, the host sees a following error), never at
+        # the speed one slot's jump implies (docs/protocol.md §9, drive rule 7)
+        step = position - self.demand
+        limit = _int(self.values, (od.MAX_PROFILE_VELOCITY, 0))
+        if limit:
+            most = limit * self.tick_s
+            step = min(most, max(-most, step))
+        self.demand_velocity = step * self.tick_hz
+        self.demand += step

@@ -124,6 +124,13 @@ class AxisPhysics:
         )
         return self.raw_counts - expected
 
+    def motor_state_counts(self) -> tuple[float, float]:
+        """Where the motor is and how fast it turns, in raw feedback counts and counts/s, as
+        the step generator believes it (the inverse of :meth:`counts_to_steps`)."""
+        position = self._belief_counts + (
+            self.motor_steps_f - self._belief_steps) / self.steps_per_count
+        return position, self.motor_velocity_steps_s / self.steps_per_count
+
     def counts_to_steps(self, raw_counts: float) -> float:
         """The microstep count the drive believes corresponds to a raw feedback count."""
         return self._belief_steps + (raw_counts - self._belief_counts) * self.steps_per_count
