@@ -2,13 +2,17 @@
 
 An EMCY frame is ``u16 error code, u8 error register (0x1001), 5 manufacturer bytes``; this
 drive fills the 5 bytes as ``u16 statusword, u16 slot, u8 detail`` (see :mod:`dockctl.protocol.frames`).
+A receiver decodes every EMCY with :func:`decode`: the code counts whatever the other bytes are.
 """
 
 from __future__ import annotations
 
 import enum
+import struct
+from dataclasses import dataclass
 
-from dockctl.protocol.errors import EncodeError
+from dockctl.protocol.cia402 import state_from_statusword
+from dockctl.protocol.errors import DecodeError, EncodeError
 
 # 0x1001 error register bits (CiA 301 table 48)
 ER_GENERIC = 1 << 0
@@ -157,3 +161,72 @@ def describe_emcy(code: EmcyCode | int) -> str:
     if isinstance(known, EmcyCode):
         return f"{known.name.lower().replace('_', ' ')} (0x{value:04X})"
     return f"{code_class(value)} error 0x{value:04X} (not a KYCT code)"
+
+
+@dataclass(frozen=True)
+class EmcyReport:
+    """A received EMCY, decoded the one way the host decodes every EMCY (:func:`decode`).
+
+    Any 8-byte EMCY decodes: the error code and register are CiA 301's and always present;
+    the five manufacturer bytes are this drive's ``u16 statusword, u16 slot, u8 detail`` only
+    when the statusword is one a CiA 402 drive can report (``statusword``, ``slot``,
+    ``detail`` are None otherwise: a device of another make, or a corrupted frame, whose
+    error code still counts).
+
+    Attributes:
+        node_id: the sender (COB-ID − 0x080).
+        code: the :class:`EmcyCode` member, or the raw u16 for a code this drive does not use.
+        error_register: 0x1001 as sent.
+        manufacturer: the five manufacturer-specific bytes as sent.
+        statusword, slot, detail: this drive's manufacturer field, or None.
+    """
+
+    node_id: int
+    code: EmcyCode | int
+    error_register: int
+    manufacturer: bytes
+    statusword: int | None = None
+    slot: int | None = None
+    detail: int | None = None
+
+    @property
+    def is_error(self) -> bool:
+        """Every code but 0x0000 ("error reset / no error") reports an error."""
+        return code_value(self.code) != 0
+
+    @property
+    def kyct(self) -> bool:
+        """Whether the manufacturer bytes decoded as this drive's (statusword, slot, detail)."""
+        return self.statusword is not None
+
+    def data(self) -> bytes:
+        """The 8 data bytes as received."""
+        return _EMCY_HEAD.pack(code_value(self.code), self.error_register) + self.manufacturer
+
+
+_EMCY_HEAD = struct.Struct("<HB")
+_KYCT_FIELD = struct.Struct("<HHB")
+EMCY_BASE = 0x080
+EMCY_LENGTH = 8
+
+
+def decode(can_id: int, data: bytes) -> EmcyReport:
+    """Decode an EMCY frame (COB-ID 0x081..0x0FF, 8 bytes), whatever its manufacturer bytes.
+
+    Raises:
+        DecodeError: not an EMCY COB-ID, or not 8 bytes (CiA 301 §7.2.7.3.1).
+    """
+    node_id = can_id - EMCY_BASE
+    if isinstance(can_id, bool) or not isinstance(can_id, int) or not 1 <= node_id <= 127:
+        raise DecodeError(f"CAN id {can_id!r} is not an EMCY COB-ID (0x081..0x0FF)")
+    data = bytes(data)
+    if len(data) != EMCY_LENGTH:
+        raise DecodeError(f"EMCY: {len(data)} bytes, CiA 301 sends {EMCY_LENGTH}")
+    value, register = _EMCY_HEAD.unpack_from(data)
+    manufacturer = data[_EMCY_HEAD.size:]
+    statusword, slot, detail = _KYCT_FIELD.unpack(manufacturer)
+    try:
+        state_from_statusword(statusword)
+    except DecodeError:
+        return EmcyReport(node_id, code_from(value), register, manufacturer)
+    return EmcyReport(node_id, code_from(value), register, manufacturer, statusword, slot, detail)

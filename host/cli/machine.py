@@ -365,6 +365,8 @@ def run_dock(args) -> int:
 
 def run_estop(args) -> int:
     """Send the e-stop frame; on a shared bus, report which drives acknowledged."""
+    from dockctl.protocol import emcy
+    from dockctl.protocol.errors import DecodeError
     from dockctl.protocol.frames import ESTOP
 
     bus = bus_from_args(args)
@@ -382,8 +384,12 @@ def run_estop(args) -> int:
             t0 = time.monotonic()
 
             def on_emcy(can_id, data, ts):
-                if len(data) == 8 and data[0] == 0x00 and data[1] == 0x90:
-                    acks.setdefault(can_id - 0x80, time.monotonic() - t0)
+                try:
+                    report = emcy.decode(can_id, bytes(data))
+                except DecodeError:
+                    return
+                if report.code is emcy.EmcyCode.NETWORK_ESTOP:
+                    acks.setdefault(report.node_id, time.monotonic() - t0)
             for n in range(1, 128):
                 link.subscribe(0x80 + n, on_emcy)
             link.send_message(*ESTOP.encode())

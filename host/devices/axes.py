@@ -32,9 +32,9 @@ from dockctl.protocol.cia402 import (
     state_from_statusword,
 )
 from dockctl.protocol.cobid import HOST_NODE_ID
-from dockctl.protocol.emcy import EmcyCode, HomingFailure, describe_emcy
+from dockctl.protocol.emcy import EmcyCode, EmcyReport, HomingFailure, describe_emcy
 from dockctl.protocol.errors import DecodeError
-from dockctl.protocol.frames import Emcy, Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState
+from dockctl.protocol.frames import Heartbeat, NmtCommand, NmtCommandSpecifier, NmtState
 from dockctl.protocol.joints import JOINTS
 from dockctl.protocol.timing import DEFAULT_SYNC_CYCLE_US, InterpolationPeriod
 
@@ -66,7 +66,7 @@ class Axes:
         self,
         link: canopen.Network,
         settings: AxesSettings,
-        on_emcy: Callable[[RemoteDrive, Emcy], None] | None = None,
+        on_emcy: Callable[[RemoteDrive, EmcyReport], None] | None = None,
         on_feedback: Callable[[RemoteDrive, Feedback], None] | None = None,
     ) -> None:
         self.link = link

@@ -17,9 +17,10 @@ from dockctl.host.errors import BusError
 from dockctl.host.transport.link import CanLink
 from dockctl.protocol.cia402 import SW_HOMED, OpMode, State, state_from_statusword
 from dockctl.protocol.cobid import Function, cob_id
-from dockctl.protocol.emcy import EmcyCode
+from dockctl.protocol import emcy as emcy_codec
+from dockctl.protocol.emcy import EmcyCode, EmcyReport
 from dockctl.protocol.errors import DecodeError
-from dockctl.protocol.frames import Emcy, Heartbeat, NmtState
+from dockctl.protocol.frames import Heartbeat, NmtState
 from dockctl.protocol.pdo import (
     ControlPdo,
     FeedbackPdo,
@@ -70,7 +71,7 @@ class RemoteDrive:
         joint: str,
         node_id: int,
         scaling: AxisScaling,
-        on_emcy: Callable[[RemoteDrive, Emcy], None] | None = None,
+        on_emcy: Callable[[RemoteDrive, EmcyReport], None] | None = None,
         on_feedback: Callable[[RemoteDrive, Feedback], None] | None = None,
     ) -> None:
         self.link = link
@@ -89,7 +90,7 @@ class RemoteDrive:
         self.nmt_state: NmtState | None = None
         #: frame timestamps (bus time, wall clock) of the last heartbeat / EMCY
         self.heartbeat_frame_s: float | None = None
-        self.last_emcy: Emcy | None = None
+        self.last_emcy: EmcyReport | None = None
         self.emcy_frame_s: float | None = None
         self.estop_ack_s: float | None = None  # frame time of the drive's e-stop report
         self.decode_errors = 0
@@ -155,14 +156,20 @@ class RemoteDrive:
             self._cond.notify_all()
 
     def _on_emcy_frame(self, can_id: int, data: bytearray, frame_s: float) -> None:
-        msg = self._decode(Emcy, can_id, data, "EMCY frame")
-        if msg is None:
+        # every 8-byte EMCY decodes (protocol.emcy.decode): its code counts whatever the
+        # manufacturer bytes say; they give the CiA 402 state only when they are this drive's
+        try:
+            msg = emcy_codec.decode(can_id, bytes(data))
+        except DecodeError as err:
+            self.decode_errors += 1
+            logger.warning("%s: bad EMCY frame: %s", self.joint, err)
             return
         with self._cond:
             self.last_emcy = msg
             self.emcy_frame_s = frame_s
-            self._set_status(msg.statusword)
-            if msg.code is not EmcyCode.NO_ERROR:
+            if msg.statusword is not None:
+                self._set_status(msg.statusword)
+            if msg.is_error:
                 self.error_code = msg.code
             if msg.code is EmcyCode.NETWORK_ESTOP and self.estop_ack_s is None:
                 self.estop_ack_s = frame_s

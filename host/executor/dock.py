@@ -211,7 +211,6 @@ def dock(session: Session, request: DockRequest, say: Say = print,
         traj, planned = plan_move(session, current, request.goal, request.planner,
                                   request.planner.select, "dock", say, bar)
         setpoints = sample_trajectory(traj, cfg.stream.period_s)
-    setpoints[0] = session.axes.positions()  # the drives' own position, within quantisation
     rec.event(EventKind.MOTION, "segment dock")
     say(f"docking: {planned:.2f} s planned")
     with bar("docking", 1.0) as tick:

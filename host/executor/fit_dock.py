@@ -197,7 +197,6 @@ def dock_from_fit(session: Session, request: FitDockRequest, say: Say = print,
                                   request.planner.select, "dock", say, bar,
                                   extra={"fit": fit.to_json()})
         setpoints = sample_trajectory(traj, cfg.stream.period_s)
-        setpoints[0] = session.axes.positions()
         rec.event(EventKind.MOTION, "segment dock")
         say(f"docking to the standoff pose: {planned:.2f} s planned")
         result = run_stream(session, setpoints, poses.standoff_pose, "dock")
@@ -206,8 +205,10 @@ def dock_from_fit(session: Session, request: FitDockRequest, say: Say = print,
         check_final_pose(session, poses.standoff_pose)
     else:
         rec.plan({"segment": "insertion", "fit": fit.to_json()})
-    setpoints = insertion
-    setpoints[0] = session.axes.positions()
+    # from where the dock ended (within the final-pose tolerance of the standoff pose): the
+    # stream starts at the measured joints, never with a step
+    setpoints = pose_line_profile(session, measured_pose(session)[0], poses.insertion_pose,
+                                  speed) if dock_time else insertion
     rec.event(EventKind.MOTION, "segment insertion", insertion_mm=poses.insertion_mm,
               speed_mm_s=speed, axis=list(poses.axis))
     say(f"inserting {poses.insertion_mm:g} mm along the segment axis at {speed:g} mm/s")
@@ -243,7 +244,6 @@ def _jog_by(session: Session, delta: Pose) -> None:
     start, _ = measured_pose(session)
     goal = Pose.from_sequence(start.as_array() + delta.as_array())
     setpoints = pose_line_profile(session, start, goal)
-    setpoints[0] = session.axes.positions()
     session.recorder.event(EventKind.MOTION, "align jog",
                            **{f"delta_{k}": float(v) for k, v in
                               zip(POSE_FIELDS, delta.as_array(), strict=True)})

@@ -11,7 +11,9 @@ Two kinds, both on frame time (:mod:`dockctl.host.transport.clock`):
   e-stop reaction): drive heartbeats and TPDO1 loss aged in bus time, the host's own receive
   backlog, and a bus that went silent.
 
-Every EMCY other than "no error" trips, unknown codes included (recorded with their bytes).
+Every EMCY other than 0x0000 "no error" trips, unknown codes and frames whose manufacturer
+bytes are not this drive's included (recorded with their bytes); 0x0000 is recorded as
+information.
 """
 
 from __future__ import annotations
@@ -31,8 +33,7 @@ from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import EventKind, NullRecorder
 from dockctl.host.transport.clock import BusClock, wall_time_s
 from dockctl.protocol.cia402 import SW_INTERNAL_LIMIT_ACTIVE
-from dockctl.protocol.emcy import EmcyCode, describe_emcy
-from dockctl.protocol.frames import Emcy
+from dockctl.protocol.emcy import EmcyCode, EmcyReport, describe_emcy
 from dockctl.protocol.joints import JOINT_NAMES
 from dockctl.protocol.timing import unwrap_slot
 
@@ -142,16 +143,21 @@ class FeedbackMonitor:
             self._pending.clear()
 
     # ---- receive thread ---------------------------------------------------------------------
-    def on_emcy(self, drive: RemoteDrive, emcy: Emcy) -> None:
-        """Every EMCY is recorded with its bytes; every code but "no error" trips E-STOP."""
+    def on_emcy(self, drive: RemoteDrive, emcy: EmcyReport) -> None:
+        """Every EMCY is recorded with its bytes; every code but 0x0000 trips E-STOP, whatever
+        the manufacturer bytes (a frame whose bytes are not this drive's still trips)."""
         code = emcy.code
         text = describe_emcy(code)
         # the recorded name: the code's own (NETWORK_ESTOP (0x9000)), else its CiA 301 class
         named = f"{code.name} (0x{code.value:04X})" if isinstance(code, EmcyCode) else text
-        self.recorder.event(EventKind.FAULT, f"{drive.joint}: {named}", joint=drive.joint,
-                            raw=emcy.encode()[1].hex())
-        if code is EmcyCode.NO_ERROR:
+        if not emcy.is_error:
+            # "error reset / no error": information (a condition was cleared), not a fault
+            self.recorder.event(EventKind.INFO, f"{drive.joint}: {named}", joint=drive.joint,
+                                raw=emcy.data().hex())
             return
+        foreign = "" if emcy.kyct else " (manufacturer bytes not a KYCT statusword)"
+        self.recorder.event(EventKind.FAULT, f"{drive.joint}: {named}{foreign}",
+                            joint=drive.joint, raw=emcy.data().hex())
         if code is EmcyCode.HOST_HEARTBEAT_LOST and self._previous_masters(drive):
             self.recorder.event(EventKind.WARNING, f"{drive.joint}: reports the previous "
                                 "command's host heartbeat lost (before this host's heartbeat "
@@ -165,7 +171,8 @@ class FeedbackMonitor:
             return
         if code in POSITION_LOST_CODES:
             self.safety.lose_position(f"{drive.joint}: {text}")
-        self.safety.trip(f"{drive.joint}: {text.replace('(0x', '(EMCY 0x', 1)}", drive.joint)
+        self.safety.trip(f"{drive.joint}: {text.replace('(0x', '(EMCY 0x', 1)}{foreign}",
+                         drive.joint)
 
     def _previous_masters(self, drive: RemoteDrive) -> bool:
         """Whether a "host heartbeat lost" EMCY cannot be about this host: a drive times out

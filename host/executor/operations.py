@@ -212,8 +212,7 @@ def jog_pose(session: Session, axis: str, delta: float) -> StreamResult:
     target = start.as_array()
     target[POSE_AXES[axis]] += delta
     goal = Pose.from_sequence(target)
-    setpoints = pose_line_profile(session, start, goal)
-    setpoints[0] = session.axes.positions()  # start exactly where the drives stand
+    setpoints = pose_line_profile(session, start, goal)  # slot 0: the stream sets it (measured)
     return run_stream(session, setpoints, goal, "jog")
 
 
@@ -248,11 +247,13 @@ def run_stream(session: Session, setpoints: np.ndarray, goal: Pose | None, what:
                stall: Callable[[float], None] | None = None) -> StreamResult:
     """Stream a joint profile under the motion guard (E-STOP on any trip)."""
     session.machine.require(MachineState.HOMED, action=what)
+    # checked before the guard: a stream that would not start smoothly from the measured
+    # joints is refused with nothing sent (no e-stop: nothing moved)
+    stream = Stream(session.axes, session.mech, session.safety, session.monitor,
+                    session.watchdog, session.recorder, setpoints,
+                    goal_pose=None if goal is None else goal.as_array(),
+                    progress=progress, stall=stall)
     with motion_guard(session, what):
-        stream = Stream(session.axes, session.mech, session.safety, session.monitor,
-                        session.watchdog, session.recorder, setpoints,
-                        goal_pose=None if goal is None else goal.as_array(),
-                        progress=progress, stall=stall)
         result = stream.run()
     return result
 

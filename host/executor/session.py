@@ -20,6 +20,7 @@ from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.state import Machine, MachineEvent, StateChange
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import VIRTUAL_DRIVES_CONFIG, MachineConfig
+from dockctl.host.executor.integrity import BusIntegrity
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
 from dockctl.host.executor.safety import Safety
 from dockctl.host.planning.mechanism import Mechanism
@@ -89,6 +90,9 @@ class Session:
                          on_feedback=self.monitor.on_feedback)
         self.monitor.previous_master_until_s = self._previous_master_until_s
         self.watchdog = Watchdog(self.link.clock, self.axes.drives, self.limits, self.safety)
+        self.integrity = BusIntegrity(self.safety, cfg.node_ids, cfg.stream.period_s,
+                                      self.recorder)
+        self.link.add_tap(self.integrity)
         self.estop_latency_s: float | None = None
         self._enabled_here = False
 
@@ -109,6 +113,7 @@ class Session:
     def connect(self) -> None:
         """Heartbeats, identity, configuration, NMT start: the machine is CONNECTED."""
         self.axes.connect()
+        self.integrity.arm()  # no other master was heard: from now on a second one is a fault
         self.axes.configure()
         self.axes.start()
         self.machine.handle(MachineEvent.CONNECT, "all eight drives answered")

@@ -27,6 +27,7 @@ from dockctl.host.errors import InputError, MotionAborted
 from dockctl.host.executor.clock import SendCounter, StreamClock, StreamTiming
 from dockctl.host.executor.monitor import FeedbackMonitor, StreamContext, Watchdog
 from dockctl.host.executor.safety import Safety
+from dockctl.host.executor.start_check import check_stream_start
 from dockctl.host.planning.kinematics import forward, zero_support_points_mm
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import EventKind
@@ -87,7 +88,9 @@ class Stream:
         stall: test hook, called with the motion time each loop (may sleep: a host stall).
 
     Raises:
-        InputError: the profile is malformed or does not start at the current position.
+        InputError: the profile is malformed.
+        MotionAborted: it does not start smoothly from the measured joints
+            (:func:`~dockctl.host.executor.start_check.check_stream_start`).
     """
 
     def __init__(self, axes: Axes, mech: Mechanism, safety: Safety, monitor: FeedbackMonitor,
@@ -97,8 +100,12 @@ class Stream:
         self.axes, self.mech, self.safety = axes, mech, safety
         self.monitor, self.watchdog, self.recorder = monitor, watchdog, recorder
         self.settings = settings = axes.settings
-        self.sp = _checked_profile(setpoints, np.asarray(axes.positions()),
-                                   np.asarray(settings.following_error_mm_deg))
+        measured = np.asarray(axes.positions())
+        self.sp = _checked_profile(setpoints)
+        # no step, ever: the measured joints rigid, slot 0 where they stand, every limit held
+        self.start_check = check_stream_start(mech, measured, self.sp, settings.stream_period_s,
+                                              monitor.limits.rigid_tolerance_mm)
+        self.sp[0] = measured  # the drives' own position, within quantisation
         self.goal_pose = goal_pose
         self.progress = progress or (lambda fraction: None)
         self.stall = stall
@@ -120,6 +127,8 @@ class Stream:
         self.axes.enable(OpMode.INTERPOLATED_POSITION)
         self.safety.machine.handle(MachineEvent.START, "stream start")
         self.recorder.event(EventKind.MOTION, "stream start", slots=self.timing.slots,
+                            start_span_error_mm=self.start_check.span_error_mm,
+                            start_step=list(self.start_check.start_step),
                             period_s=self.timing.period_s,
                             lookahead_s=self.timing.lookahead_slots * self.timing.period_s)
         self.prefill()
@@ -269,20 +278,15 @@ class Stream:
             raise MotionAborted(self.safety.tripped.reason)
 
 
-def _checked_profile(setpoints, current: np.ndarray, following: np.ndarray) -> np.ndarray:
-    """The profile as a float array, checked to be finite and to start where the drives stand.
+def _checked_profile(setpoints) -> np.ndarray:
+    """The profile as a float array (a copy), checked to be finite rows of eight joints.
 
     Raises:
-        InputError: malformed, or the first row is more than half a window from a joint.
+        InputError: malformed.
     """
-    sp = np.asarray(setpoints, dtype=float)
+    sp = np.array(setpoints, dtype=float)
     if sp.ndim != 2 or sp.shape[1] != 8 or len(sp) < 2 or not np.isfinite(sp).all():
         raise InputError("profile must be at least 2 finite rows of 8 joint positions")
-    jump = np.abs(sp[0] - current)
-    if (jump > following / 2).any():
-        j = int(np.argmax(jump - following))
-        raise InputError(f"profile starts {jump[j]:.3f} away from J{j + 1}'s position "
-                         f"{current[j]:.3f}: plan from the current pose")
     return sp
 
 
