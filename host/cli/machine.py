@@ -16,7 +16,6 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-import numpy as np
 from dockctl.host.cli.args import parse_choice, parse_float, parse_int, parse_pose
 from dockctl.host.devices.state import MachineEvent, MachineState
 from dockctl.host.errors import InputError, MotionAborted
@@ -35,14 +34,11 @@ from dockctl.host.executor.operations import (
     jog_joint,
     jog_pose,
     measured_pose,
-    resample_profile,
-    run_stream,
 )
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose, check_reachable, load_mechanism, load_scenario
 from dockctl.host.planning.output import load_plan
 from dockctl.host.recording import (
-    EventKind,
     RecordingError,
     RecordingMetadata,
     default_recording_path,
@@ -57,9 +53,6 @@ logger = logging.getLogger(__name__)
 #: Upper bounds of the planner options (a population of 1e9 is a typo, not a plan).
 MAX_POPULATION = 5000
 MAX_ITERATIONS = 20000
-#: An executed replay at less than 1 % of the recorded speed is a typo, not a test.
-MIN_REPLAY_RATE = 0.01
-MAX_REPLAY_SLOTS = 2_000_000
 
 
 def _common(p: argparse.ArgumentParser, record: bool = True) -> None:
@@ -443,73 +436,29 @@ def run_status(args) -> int:
     return 0
 
 
-def _segments(t_s: np.ndarray, positions: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Split recorded setpoints into streams (motion time restarts at 0 with each stream)."""
-    cuts = [0] + [i for i in range(1, len(t_s)) if t_s[i] <= t_s[i - 1]] + [len(t_s)]
-    out = []
-    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
-        if b - a >= 2:
-            out.append((t_s[a:b] - t_s[a], positions[a:b]))
-    return out
-
-
 def execute_recording(args, rec) -> dict:
-    """``dockctl replay FILE --execute``: stream a recording's setpoints to the drives again.
+    """``dockctl replay FILE --execute``: parse, let the executor verify and stream, report.
 
-    Each recorded stream (approach, dock, jog) is replayed in order, slowed by ``args.rate``
-    (≤ 1: every velocity, acceleration and jerk scales by rate, rate², rate³), after checking
-    that the machine is homed and stands at that stream's first setpoint. The new run is
-    recorded like any other.
+    Everything the recording holds is checked before any bus is opened
+    (:func:`dockctl.host.executor.replay.load_replay`): a foreign or truncated recording, or
+    setpoints that break a limit or do not end at rest, are refused (exit 2) before homing.
 
     Raises:
-        InputError: no setpoints in the window, or the machine is not at the start.
-        MotionAborted: E-STOP during the replay.
+        InputError: the recording or the options refused, or the machine not at the start.
+        MotionAborted: not homed, or E-STOP during the replay.
     """
-    from dockctl.host.recording.analysis import window_mask
+    from dockctl.host.executor.replay import execute_replay, load_replay
 
     mech, cfg = _configs(args)
-    sp = rec.setpoints
-    if sp.positions.shape[0] < 2:
-        raise InputError(f"{rec.path}: no setpoints to execute")
-    mask = window_mask(sp.log_time_ns, rec, args.start_s, args.end_s)
-    segments = _segments(np.asarray(sp.motion_time_s)[mask], np.asarray(sp.positions)[mask])
-    if not segments:
-        raise InputError(f"{rec.path}: fewer than two setpoints in the window")
-    if not np.isfinite(np.concatenate([p for _, p in segments])).all():
-        raise InputError(f"{rec.path}: a recorded setpoint is not a finite number")
-    rate = float(args.rate)
-    if not MIN_REPLAY_RATE <= rate <= 1.0:
-        raise InputError(f"--rate {rate:g}: an executed replay runs at {MIN_REPLAY_RATE:g}..1 "
-                         "of the recorded speed")
-    period_s = cfg.stream.period_s
-    slots = sum(t[-1] for t, _ in segments) / rate / period_s
-    if slots > MAX_REPLAY_SLOTS:
-        raise InputError(f"--rate {rate:g}: the replay would stream {slots:.3g} slots, more than "
-                         f"{MAX_REPLAY_SLOTS:.0f} ({MAX_REPLAY_SLOTS * period_s / 3600:g} h)")
+    plan = load_replay(rec, mech, cfg.stream.period_s, float(args.rate), args.start_s,
+                       args.end_s)
     bus = bus_from_args(args)
     new = _open_recording(args, "replay", cfg, mech, {"bus": bus.describe(),
-                                                      "source": str(rec.path), "rate": rate})
-    total = 0.0
+                                                      "source": str(rec.path), "rate": plan.rate})
     with _recording(new) as guard:
         with _session(args, bus, cfg, mech, new) as s:
             _bring_up(s, args, args.home)
-            if s.machine.state is not MachineState.HOMED:
-                raise MotionAborted("replay refused: machine is not homed (use --home)")
-            for i, (t, p) in enumerate(segments):
-                current = np.asarray(s.axes.positions())
-                d = np.abs(current - p[0])
-                tol = np.array([cfg.tolerances.plan_start_deg if j.unit == "deg" else
-                                cfg.tolerances.plan_start_mm for j in JOINTS])
-                if (d > tol).any():
-                    j = int(np.argmax(d - tol))
-                    raise InputError(f"segment {i + 1} starts with {JOINT_NAMES[j]} at "
-                                     f"{p[0][j]:.3f}, machine stands at {current[j]:.3f} "
-                                     f"(tolerance {tol[j]})")
-                setpoints = resample_profile(t / rate, p, cfg.stream.period_s)
-                setpoints[0] = current
-                new.event(EventKind.MOTION, f"segment replay {i + 1}")
-                result = run_stream(s, setpoints, None, "replay")
-                total += result.duration_s
+            result = execute_replay(s, plan, say=lambda text: _say(args, text))
     guard.check()
-    return {"segments": len(segments), "duration_s": total, "rate": rate,
+    return {"segments": result.segments, "duration_s": result.duration_s, "rate": result.rate,
             "recording": guard.path}

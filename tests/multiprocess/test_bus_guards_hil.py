@@ -9,6 +9,8 @@ this module's own port).
 * Every EMCY with an error code trips B, whatever its manufacturer bytes; 0x0000 does not.
 * A second transmitter (TPDO1 forged ahead of J1's own, SYNC, NMT, host heartbeat, a drive's
   boot-up) trips B with a reason naming the frame.
+* ``replay --execute`` of a crafted recording (too fast, cut off, torn) is refused (exit 2)
+  before homing, and nothing moves.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import pytest
 from dockctl.host.planning import load_mechanism
 from dockctl.host.recording import read_recording
 from dockctl.protocol.pdo import FeedbackPdo
+from crafted import quintic_x, truncate, write_setpoints
 from fault_rig import FAULT_INJECTION, sdo_download
 from mp_rig import (
     LINEAR,
@@ -248,3 +251,29 @@ def test_a_second_transmitter_trips_naming_the_frames(homed, module_dir, name, h
     assert words in last and " at " in last, last
     assert "Traceback" not in err
     assert [e for e in rec.events if e.kind == "estop" and words in e.reason]
+
+
+# ---- replay --execute verifies first ----------------------------------------------------------
+@pytest.mark.parametrize("name, craft, words", [
+    ("fast", lambda p: write_setpoints(p, quintic_x(32.0, 1.5)), "mm/s vs limit 20"),
+    ("cut", lambda p: write_setpoints(p, quintic_x(5.0, 6.0)[:300]), "does not end at rest"),
+    ("torn", lambda p: truncate(write_setpoints(p, quintic_x(5.0, 6.0))), "truncated"),
+])
+def test_a_crafted_recording_is_refused_before_homing_and_nothing_moves(
+        homed, module_dir, name, craft, words):
+    """A recording in dockctl's layout with 40 mm/s setpoints, one cut off mid-motion and one
+    torn: ``replay --execute --home`` refuses each with exit 2 before homing (the drives are
+    heard where they were, still homed) and writes no recording."""
+    prepare(homed, module_dir, f"replay-{name}")
+    path = craft(module_dir / f"crafted-{name}.mcap")
+    before = joints_now(homed.port)
+    out = module_dir / f"replay-{name}-run.mcap"
+    r = run_dockctl(["replay", str(path), "--execute", "--home", *bus_args(homed.port),
+                     "--record", str(out)], module_dir, f"replay-{name}", 60)
+    after = joints_now(homed.port)
+    assert r.rc == 2, r.stderr + r.diagnosis
+    last = r.stderr.strip().splitlines()[-1]
+    assert words in last and "Traceback" not in r.stderr, last
+    assert np.abs(after - before)[LINEAR].max() <= STILL_MM, f"moved: {before} -> {after}"
+    assert not out.exists(), "a refused replay left a recording"
+    assert r.wall_s < 15.0, f"refused only after {r.wall_s:.1f} s (homing?)"

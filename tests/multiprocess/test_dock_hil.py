@@ -125,9 +125,12 @@ def test_replay_execute_repeats_the_recorded_dock(first_dock, axes, mech, module
     assert r.rc == 0, r.stderr + r.diagnosis
     first, second = read_recording(rec_path), read_recording(again)
     assert not second.salvaged
-    assert len(second.setpoints) == len(first.setpoints)
-    np.testing.assert_allclose(second.setpoints.positions[1:], first.setpoints.positions[1:],
-                               atol=1e-6)
+    # the replayed stream is the last one (a short approach to its start may come first)
+    t = np.asarray(second.setpoints.motion_time_s)
+    last = int(np.nonzero(t == 0.0)[0][-1])
+    replayed = second.setpoints.positions[last:]
+    assert len(replayed) == len(first.setpoints)
+    np.testing.assert_allclose(replayed[1:], first.setpoints.positions[1:], atol=1e-6)
     want = ik(mech, goal)
     assert within(second.feedback.positions[-1], want, FINAL_MM, FINAL_DEG)
     assert within(joints_now(axes.port), want, FINAL_MM, FINAL_DEG)
