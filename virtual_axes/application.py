@@ -70,6 +70,8 @@ class Cia402Application(OperatingModes):
     # ----------------------------------------------------------------- reset of the app state
     def _reset_application(self) -> None:
         self.offset_counts = 0  # position actual = raw feedback + offset
+        #: how far the slots' interpolated position is ahead of a demand held to 0x607F (mode 7)
+        self.demand_lag = 0.0
         self.homed = False
         self.mode = OpMode.NO_MODE
         self.demand = float(self.physics.raw_counts)
@@ -235,6 +237,7 @@ class Cia402Application(OperatingModes):
             self.physics.rereference()
             self.demand = float(self.position_actual)
             self.demand_velocity = 0.0
+            self.demand_lag = 0.0
             self.pp_target = None
             self.pp_pending = None
             self.pp_arrived = True
@@ -268,6 +271,7 @@ class Cia402Application(OperatingModes):
             self.demand_velocity = motor
 
     def _stop_modes(self) -> None:
+        self.demand_lag = 0.0
         self.homing = None
         self.homing_start_pending = False
         self.ip.disable()
@@ -373,7 +377,8 @@ class Cia402Application(OperatingModes):
         if abs(p.belief_error_counts()) > self._stall_threshold:
             self.fault(EmcyCode.MOTOR_BLOCKED)
             return
-        error = self.demand - (raw + self.offset_counts)
+        # against what the slots ask: a demand held back by 0x607F is a following error too
+        error = self.demand + self.demand_lag - (raw + self.offset_counts)
         window = _int(self.values, K_FOLLOWING_ERROR_WINDOW, 0xFFFF_FFFF)
         if window != 0xFFFF_FFFF and abs(error) > window:
             self.fe_ticks += 1

@@ -227,6 +227,7 @@ class OperatingModes:
             self.fault(event.code, slot=event.slot)
             return
         if position is None:  # armed, not started, or not armed: stand still
+            self.demand_lag = 0.0
             self.demand, self.demand_velocity, _ = brake(
                 self.demand, self.demand_velocity, self._quick_stop_decel(), self.tick_s
             )
@@ -241,3 +242,4 @@ class OperatingModes:
             step = min(most, max(-most, step))
         self.demand_velocity = step * self.tick_hz
         self.demand += step
+        self.demand_lag = position - self.demand

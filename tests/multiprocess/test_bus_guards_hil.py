@@ -60,7 +60,8 @@ def mech():
 def homed(axes, module_dir):
     """The drives homed once for the module (later tests reset and re-use them)."""
     prepare(axes, module_dir, "home")
-    r = run_dockctl(["home", *bus_args(axes.port)], module_dir, "home", 120)
+    r = run_dockctl(["home", *bus_args(axes.port), "--record", str(module_dir / "home.mcap")],
+                    module_dir, "home", 120)
     assert r.rc == 0, r.stderr + r.diagnosis
     axes.homed = True
     return axes
@@ -122,10 +123,12 @@ def test_a_glitched_idle_joint_refuses_the_next_dock_before_anything_moves(
     assert not [e for e in recording.events if e.reason == "stream start"], "a stream started"
     assert not [e for e in recording.events if e.kind == "estop"], "refused, not e-stopped"
     # the advice works: the re-homed pair docks
-    home = run_dockctl(["home", "--joints", "J1,J5", *bus_args(homed.port)], module_dir,
+    home = run_dockctl(["home", "--joints", "J1,J5", *bus_args(homed.port), "--record",
+                        str(module_dir / f"glitch{counts}-rehome.mcap")], module_dir,
                        f"glitch{counts}-rehome", 120)
     assert home.rc == 0, home.stderr + home.diagnosis
-    again = run_dockctl(["dock", "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(homed.port)],
+    again = run_dockctl(["dock", "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(homed.port),
+                         "--record", str(module_dir / f"glitch{counts}-dock2.mcap")],
                         module_dir, f"glitch{counts}-dock2", 120)
     assert again.rc == 0, again.stderr + again.diagnosis
 

@@ -110,7 +110,7 @@ ROWS = [
     Row("stall", "idle", 3, "J1: motor blocked"),
     Row("encoder glitch", "homing", 3, "J1: encoder glitch"),
     Row("encoder glitch", "streaming", 3, "J1: encoder glitch"),
-    Row("encoder glitch", "idle", 3, ""),
+    Row("encoder glitch", "idle", 3, "re-home the pair"),  # refused before the stream
     Row("limit switch", "homing", 3, "J1: homing failed"),
     Row("limit switch", "streaming", 3, "J1: positive limit switch"),
     Row("limit switch", "idle", 3, "J1: limit switch"),
@@ -388,7 +388,7 @@ def _run_row(row: Row, axes, mech, module_dir: Path, name: str, res: Result) -> 
     assert rc == row.rc, f"{row.fault} during {row.phase}: exit {rc}, want {row.rc}\n{stderr}"
     if row.reason:
         assert row.reason in res.reason, (res.reason, stderr)
-    if rc == 3 and rec is not None:
+    if rc == 3 and rec is not None and "not starting" not in res.reason:  # else nothing moved
         assert any(e.reason.startswith("all drives stopped") for e in estop_events(rec)) or (
             row.fault in ("drive muted", "drives killed")), [e.reason for e in estop_events(rec)]
     if second is not None:
