@@ -85,6 +85,27 @@ def _check_source(rec: Recording) -> None:
                          "a recording that may end mid-motion")
 
 
+def _without_start_step(p: np.ndarray, dt_s: float, mech: Mechanism, what: str) -> np.ndarray:
+    """The recorded stream with slot 0 (the measured position of that run, within
+    quantisation of its plan) replaced by slot 1: a stream's slot 0 is where the drives stood,
+    and the replay's own is where they stand then (the stream's start check takes it).
+
+    Raises:
+        InputError: slot 0 is farther from slot 1 than quantisation plus one slot at the
+            velocity limit (a step).
+    """
+    tol = np.array([START_STEP_DEG if j.unit == "deg" else START_STEP_MM for j in JOINTS])
+    allowed = tol + mech.limits_array()[1] * dt_s
+    lead = np.abs(p[1] - p[0])
+    if (lead > allowed).any():
+        j = int(np.argmax(lead - allowed))
+        raise InputError(f"{what} starts with a step: {JOINT_NAMES[j]} {lead[j]:.3f} "
+                         f"{JOINTS[j].unit} from slot 0 to slot 1 (at most {allowed[j]:.3f})")
+    out = np.array(p, dtype=float)
+    out[0] = out[1]
+    return out
+
+
 def _at_end(check, setpoints: np.ndarray, period_s: float) -> str:
     """Why a stream whose worst violation is in its last slots fails: it does not end at rest."""
     end_s = (len(setpoints) - 1) * period_s
@@ -122,6 +143,8 @@ def load_replay(rec: Recording, mech: Mechanism, period_s: float, rate: float,
                          f"{MAX_REPLAY_SLOTS:.0f} ({MAX_REPLAY_SLOTS * period_s / 3600:g} h)")
     segments = []
     for i, (t, p) in enumerate(found):
+        p = _without_start_step(p, float(t[1] - t[0]), mech, f"{rec.path}: recorded stream "
+                                f"{i + 1} of {len(found)}")
         setpoints = resample_profile(t / rate, p, period_s)
         check = verify_samples(mech, setpoints, period_s)
         if not check.ok:

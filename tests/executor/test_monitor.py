@@ -113,13 +113,13 @@ def test_the_previous_commands_host_heartbeat_loss_is_not_a_trip():
     previous command's heartbeat ended; if that EMCY reaches the next command before its own
     heartbeat could have timed out, it is the drive's parked state, not a trip. After that,
     the same EMCY is this host's heartbeat lost and trips."""
-    from dockctl.protocol.emcy import EmcyCode
+    from dockctl.protocol.emcy import EmcyCode, decode
     from dockctl.protocol.frames import Emcy
 
     mon, safety, _ = _monitor()
     started = 1000.0
     mon.previous_master_until_s = lambda: started + 0.25
-    emcy = Emcy(3, EmcyCode.HOST_HEARTBEAT_LOST, 0x11, 0x0217, 0, 0)
+    emcy = decode(*Emcy(3, EmcyCode.HOST_HEARTBEAT_LOST, 0x11, 0x0217, 0, 0).encode())
     j3 = SimpleNamespace(joint="J3", emcy_frame_s=started + 0.1)
     mon.on_emcy(j3, emcy)
     assert safety.tripped is None

@@ -77,3 +77,16 @@ def test_a_recording_without_dockctl_metadata_is_refused(tmp_path, mech):
         w.finish()
     with pytest.raises(InputError, match="not a dockctl recording"):
         load_replay(read_recording(path), mech, PERIOD_S, 1.0)
+
+
+def test_a_recorded_slot_0_within_quantisation_of_the_plan_passes_a_step_does_not(tmp_path, mech):
+    """A stream's slot 0 is the measured position of its run (within quantisation of its
+    plan): a replay takes its own; a step there is refused."""
+    q = quintic_x(5.0, 6.0)
+    q[0, 2] += 0.008  # J3 measured 8 µm off its plan
+    plan = load_replay(read_recording(write_setpoints(tmp_path / "q.mcap", q)), mech,
+                       PERIOD_S, 0.5)
+    assert plan.segments[0][0, 2] == pytest.approx(0.0, abs=1e-6)
+    q[0, 2] += 0.5
+    with pytest.raises(InputError, match="starts with a step: J3 0.508 mm"):
+        load_replay(read_recording(write_setpoints(tmp_path / "s.mcap", q)), mech, PERIOD_S, 1.0)
