@@ -45,6 +45,10 @@ _VOLTAGE_ON = frozenset(
         State.FAULT_REACTION_ACTIVE,
     }
 )
+#: states in which the motor follows the demand (a stop ramp starts from the motor there)
+_MOVING_STATES = frozenset(
+    {State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE, State.FAULT_REACTION_ACTIVE}
+)
 _MODE_VALUES = {m.value: m for m in OpMode}
 _HOMING_METHODS = {m.value: m for m in HomingMethod}
 _ABORT_CODES = (EmcyCode.NETWORK_ESTOP, EmcyCode.HOST_HEARTBEAT_LOST)
@@ -67,6 +71,8 @@ class Cia402Application(OperatingModes):
     # ----------------------------------------------------------------- reset of the app state
     def _reset_application(self) -> None:
         self.offset_counts = 0  # position actual = raw feedback + offset
+        #: how far the slots' interpolated position is ahead of a demand held to 0x607F (mode 7)
+        self.demand_lag = 0.0
         self.homed = False
         self.mode = OpMode.NO_MODE
         self.demand = float(self.physics.raw_counts)
@@ -235,6 +241,7 @@ class Cia402Application(OperatingModes):
             self.physics.rereference()
             self.demand = float(self.position_actual)
             self.demand_velocity = 0.0
+            self.demand_lag = 0.0
             self.pp_target = None
             self.pp_pending = None
             self.pp_arrived = True
@@ -252,8 +259,23 @@ class Cia402Application(OperatingModes):
             self.ramp_down = self.demand_velocity != 0.0  # ramp at 0x6084, then power off
         elif number in (7, 9, 10, 11, 13):
             self._stop_modes()
+            if number == 11:
+                self._stop_from_motor()
+
+    def _stop_from_motor(self) -> None:
+        """A stop ramp (quick stop, fault reaction) starts no faster than the motor turns: a
+        demand that ran ahead of a motor at its step-rate limit is braked from the motor's
+        speed, not from a speed the axis never had (which ran the motor on for the demand's
+        whole stopping distance), and a demand already at rest stays at rest."""
+        _, motor = self.physics.motor_state_counts()
+        demand = self.demand_velocity
+        if demand * motor <= 0.0:
+            self.demand_velocity = 0.0
+        elif abs(motor) < abs(demand):
+            self.demand_velocity = motor
 
     def _stop_modes(self) -> None:
+        self.demand_lag = 0.0
         self.homing = None
         self.homing_start_pending = False
         self.ip.disable()
@@ -272,10 +294,13 @@ class Cia402Application(OperatingModes):
     # ----------------------------------------------------------------- faults and reactions
     def fault(self, code: EmcyCode, detail: int = 0, slot: int | None = None) -> None:
         """Latch a fault: transition 13, 0x603F, EMCY in the same tick, the fault reaction."""
+        moving = self.sm.state in _MOVING_STATES
         if self.sm.fault() is None:
             return
         self.error_code = code
         self._stop_modes()
+        if moving:
+            self._stop_from_motor()
         if code in _UNHOMING:
             self.homed = False
         self._emcy(code, detail, slot)
@@ -381,7 +406,8 @@ class Cia402Application(OperatingModes):
         if abs(p.belief_error_counts()) > self._stall_threshold:
             self.fault(EmcyCode.MOTOR_BLOCKED)
             return
-        error = self.demand - (raw + self.offset_counts)
+        # against what the slots ask: a demand held back by 0x607F is a following error too
+        error = self.demand + self.demand_lag - (raw + self.offset_counts)
         window = _int(self.values, K_FOLLOWING_ERROR_WINDOW, 0xFFFF_FFFF)
         if window != 0xFFFF_FFFF and abs(error) > window:
             self.fe_ticks += 1

@@ -23,6 +23,7 @@ from dockctl.host.devices.state import Machine, MachineEvent, MachineState, Stat
 from dockctl.host.errors import BusError, MotionAborted
 from dockctl.host.executor.config import VIRTUAL_DRIVES_CONFIG, MachineConfig
 from dockctl.host.executor.hold import HoldVerdict
+from dockctl.host.executor.integrity import BusIntegrity
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
 from dockctl.host.executor.reset import DriveReset, reset_drives
 from dockctl.host.executor.safety import Safety
@@ -93,6 +94,9 @@ class Session:
                          on_feedback=self.monitor.on_feedback)
         self.monitor.previous_master_until_s = self._previous_master_until_s
         self.watchdog = Watchdog(self.link.clock, self.axes.drives, self.limits, self.safety)
+        self.integrity = BusIntegrity(self.safety, cfg.node_ids, cfg.stream.period_s,
+                                      self.recorder)
+        self.link.add_tap(self.integrity)
         self.estop_latency_s: float | None = None
         #: what held each joint after the last stop, from its feedback (empty before one)
         self.stop_verdicts: list[HoldVerdict] = []
@@ -122,6 +126,7 @@ class Session:
                 (when and why, from 0x2060), unless ``check_latch`` is false (``estop``).
         """
         self.axes.connect()
+        self.integrity.arm()  # no other master was heard: from now on a second one is a fault
         if check_latch:
             self.refuse_if_latched()
         self.axes.configure()
