@@ -45,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--port", type=int, default=None, help="udp_multicast port (required for udp_multicast)"
     )
     parser.add_argument("--bitrate", type=int, default=None, help="bitrate for real interfaces")
-    parser.add_argument("--config", default=None, help="YAML drive configuration (default: "
+    parser.add_argument("--config", "--drive-config", dest="config", default=None,
+                        help="YAML drive configuration (default: "
                         "./configs/virtual-drives.yaml, else the packaged one)")
     parser.add_argument(
         "--status-period-s",

@@ -28,9 +28,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from dockctl.protocol.joints import JOINT_NAMES, JointKind, joint
+from dockctl.virtual_axes.config_files import load_yaml_file
 from dockctl.virtual_axes.errors import ConfigError
 
 #: The joint kind (protocol.joints); the YAML spells it ``linear`` / ``rotary``.
@@ -374,18 +373,20 @@ def load_config(path: str | Path | None = None) -> DriveSetConfig:
     """Load a YAML drive configuration (``None``: the built-in KYCT defaults).
 
     Raises:
-        ConfigError: unreadable file, bad YAML, or any check of ``config_from_dict``.
+        ConfigError: refused by the strict loader (``config_files.py``: not a regular file,
+            too large, not UTF-8, malformed, duplicate key, alias bomb, a number not finite),
+            or any check of ``config_from_dict``; one line naming the file.
     """
     if path is None:
         return config_from_dict(None)
+    raw = load_yaml_file(path)  # strict: config_files.py
     try:
-        text = Path(path).read_text(encoding="utf-8")
-        raw = yaml.safe_load(text)
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"cannot read drive configuration {path}: {err}") from err
-    if raw is not None and not isinstance(raw, dict):
-        raise ConfigError(f"{path}: top level must be a mapping")
-    return config_from_dict(raw)
+        return config_from_dict(raw)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+    except (TypeError, ValueError, OverflowError, AttributeError) as err:
+        # a value of the wrong type where config_from_dict converts (int("abc"), a list)
+        raise ConfigError(f"{path}: a value of the wrong type or range: {err}") from None
 
 
 DEFAULT_CONFIG_NAME = "virtual-drives.yaml"

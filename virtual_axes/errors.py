@@ -8,7 +8,14 @@ class VirtualAxesError(Exception):
 
 
 class ConfigError(VirtualAxesError):
-    """A drive configuration is malformed, has unknown keys or out-of-range values."""
+    """A drive configuration is malformed, has unknown keys or out-of-range values.
+
+    ``exit_code`` 2 (bad input) is the plugin contract with dockctl's CLI, which cannot import
+    this package: an error raised by a backend that carries an ``exit_code`` is printed as one
+    line and exits with it (embedded drives started by ``dockctl home --drive-config FILE``).
+    """
+
+    exit_code = 2
 
 
 class NotRunningError(VirtualAxesError):

@@ -11,8 +11,7 @@ from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from dockctl.virtual_axes.config_files import load_yaml_file
 from dockctl.virtual_axes.errors import ConfigError
 from dockctl.virtual_axes.tracker import TrackerConfig
 
@@ -97,11 +96,5 @@ def load_tracker_config(path: str | Path | None) -> TrackerConfig:
     """
     if path is None:
         return TrackerConfig()
-    try:
-        raw = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError, ValueError) as err:
-        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
-        raise ConfigError(f"cannot read tracker config {path}: {first}") from err
-    if raw is not None and not isinstance(raw, dict):
-        raise ConfigError(f"{path}: top level must be a mapping")
+    raw = load_yaml_file(path)  # strict: config_files.py
     return config_from_dict(raw)

@@ -101,8 +101,22 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"dockctl {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Exception as err:  # a plugin's (the embedded drives') error with an exit code
+        code = _plugin_exit_code(err)
+        if code is None:
+            raise
+        print(f"dockctl {args.command}: {err}", file=sys.stderr)
+        return code
     _print_configs(args.command)
     return code
+
+
+def _plugin_exit_code(err: Exception) -> int | None:
+    """The exit code an error of one of our plugins (``dockctl.backends``, e.g. the virtual
+    drives' ConfigError) declares, or None: those packages may not share host's error tree."""
+    code = getattr(type(err), "exit_code", None)
+    ours = type(err).__module__.startswith("dockctl.")
+    return code if ours and isinstance(code, int) and not isinstance(code, bool) else None
 
 
 def _print_configs(command: str) -> None:

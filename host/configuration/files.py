@@ -32,7 +32,7 @@ from dockctl.host.errors import ConfigError, InputError
 
 CONFIG_PACKAGE = "dockctl.configs"
 WORKING_DIRECTORY_FOLDER = "configs"
-_SUFFIXES = (".yaml", ".yml")
+_SUFFIXES = (".yaml", ".yml", ".csv")  # .csv: point lists beside a measurement file
 
 
 class ConfigSource(enum.Enum):

@@ -9,12 +9,23 @@ joints[2]`` (the way Klipper reports unused options) instead of being swallowed.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import yaml
+from dockctl.host.configuration.text_files import (
+    MAX_FILE_BYTES,
+    MAX_FLOW_DEPTH,
+    MAX_INDENT,
+    precheck_yaml,
+    read_text_file,
+)
 from dockctl.host.errors import ConfigError
+
+__all__ = ["MAX_FILE_BYTES", "MAX_FLOW_DEPTH", "MAX_INDENT", "LineDict", "Section",
+           "load_yaml_mapping", "precheck_yaml", "read_text_file"]
 
 
 def _one_line(message: str) -> str:
@@ -31,8 +42,56 @@ class LineDict(dict):
         self.line: int = 0
 
 
+
+
+#: No integer in a configuration is larger (seeds are u32, counts are far smaller).
+MAX_CONFIG_INT = 2**63
+#: A configuration uses few anchors, if any: more aliases than this, or a document whose
+#: aliases would expand it to more nodes than this, is refused on the composed node graph,
+#: before anything is built from it (a "billion laughs" file is never expanded).
+MAX_ALIASES = 100
+MAX_EXPANDED_NODES = 200_000
+
+
+def _cut(text: str) -> str:
+    """A scalar's source text for a message, a long one (a 400-digit integer) cut."""
+    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
+
+
+def _short(value: Any) -> str:
+    """A value for a message: long reprs (a 400-digit integer) are cut."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
+
+
+#: YAML 1.2's float form (``1e-3``, ``1e999``): PyYAML's 1.1 resolver needs a dot and a signed
+#: exponent and would read these as strings, which no number check would then see.
+_FLOAT_12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
+
+
 class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that builds LineDicts and refuses duplicate keys."""
+    """SafeLoader that counts aliases while composing, builds LineDicts, refuses duplicate
+    keys and numbers that are not finite or out of range (naming file, line and key)."""
+
+    def __init__(self, text: str, name: str) -> None:
+        super().__init__(text)
+        self.name = name
+        self.aliases = 0
+        self.keys: list[Any] = []  # the mapping keys being built, innermost last
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            self.aliases += 1
+            if self.aliases > MAX_ALIASES:
+                line = self.peek_event().start_mark.line + 1
+                raise ConfigError(f"{self.name}:{line}: more than {MAX_ALIASES} aliases (*name); "
+                                  "refused unexpanded")
+        return super().compose_node(parent, index)
+
+    def refuse(self, node: yaml.Node, message: str) -> ConfigError:
+        """A ConfigError at the node's line, naming the key being read (``docking.standoff_mm``)."""
+        key = f" {'.'.join(map(str, self.keys))}:" if self.keys else ""
+        return ConfigError(_one_line(f"{self.name}:{node.start_mark.line + 1}:{key} {message}"))
 
 
 def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> LineDict:
@@ -42,92 +101,100 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> LineDic
     for key_node, value_node in node.value:
         key = loader.construct_object(key_node, deep=True)
         if not isinstance(key, (str, int, float, bool)) and key is not None:
-            raise ConfigError(
-                f"{loader.name}:{key_node.start_mark.line + 1}: a key must be a plain name, "
-                f"got a {type(key).__name__}"
-            )
+            raise loader.refuse(key_node, f"a key must be a plain name, got a "
+                                f"{type(key).__name__}")
         if key in out:
-            raise ConfigError(
-                _one_line(f"{loader.name}:{key_node.start_mark.line + 1}: duplicate key {key!r}")
-            )
+            raise loader.refuse(key_node, f"duplicate key {key!r}")
+        loader.keys.append(key)
         out[key] = loader.construct_object(value_node, deep=True)
+        loader.keys.pop()
         out.key_lines[key] = key_node.start_mark.line + 1
     return out
 
 
+def _construct_int(loader: _StrictLoader, node: yaml.ScalarNode) -> int:
+    try:
+        value = loader.construct_yaml_int(node)
+    except ValueError:  # more digits than Python converts
+        raise loader.refuse(node, f"{_cut(node.value)} has more digits than can be read") \
+            from None
+    if abs(value) > MAX_CONFIG_INT:
+        raise loader.refuse(node, f"{_cut(node.value)} is out of range (an integer of at "
+                            "most 2^63)")
+    return value
+
+
+def _construct_float(loader: _StrictLoader, node: yaml.ScalarNode) -> float:
+    value = loader.construct_yaml_float(node)
+    if not math.isfinite(value):
+        raise loader.refuse(node, f"{_cut(node.value)} is not a finite number")
+    return value
+
+
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+_StrictLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+_StrictLoader.add_constructor("tag:yaml.org,2002:float", _construct_float)
+_StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12,
+                                    list("-+0123456789"))
 
 
-#: Bounds no configuration needs to come near: a hostile file is refused before PyYAML, whose
-#: scanner costs O(depth^2) on nested flow collections and recurses once per level.
-MAX_FILE_BYTES = 4_000_000
-MAX_FLOW_DEPTH = 32
-MAX_INDENT = 200
+def _check_expansion(root: yaml.Node, name: str) -> None:
+    """Refuse a node graph whose aliases would expand it past MAX_EXPANDED_NODES (or that
+    contains itself), counted with each shared node's size remembered: never expanded."""
+    sizes: dict[int, int] = {}
+
+    def size(node: yaml.Node) -> int:
+        if id(node) in sizes:
+            if sizes[id(node)] < 0:
+                raise ConfigError(f"{name}:{node.start_mark.line + 1}: a recursive alias")
+            return sizes[id(node)]
+        sizes[id(node)] = -1
+        total = 1
+        if isinstance(node, yaml.SequenceNode):
+            children = node.value
+        elif isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        else:
+            children = []
+        for child in children:
+            total += size(child)
+            if total > MAX_EXPANDED_NODES:
+                raise ConfigError(f"{name}:{node.start_mark.line + 1}: its aliases expand to "
+                                  f"more than {MAX_EXPANDED_NODES} values; refused unexpanded")
+        sizes[id(node)] = total
+        return total
+
+    size(root)
 
 
-#: No integer in a configuration is larger (seeds are u32, counts are far smaller).
-MAX_CONFIG_INT = 2**63
+def load_yaml_mapping(path: str | Path, what: str = "configuration file") -> LineDict:
+    """Read a YAML file whose top level is a mapping: the one loader of every YAML kind.
 
-
-def _short(value: Any) -> str:
-    """A value for a message: long reprs (a 400-digit integer) are cut."""
-    text = repr(value)
-    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
-
-
-def precheck_yaml(path: Path, what: str = "configuration file") -> str:
-    """The file's text, refusing what would make the YAML parser slow or crash first.
-
-    Raises:
-        ConfigError: missing, unreadable, larger than :data:`MAX_FILE_BYTES`, not UTF-8,
-            indented or nested deeper than any configuration needs (file:line named).
-    """
-    try:
-        with path.open("rb") as f:
-            data = f.read(MAX_FILE_BYTES + 1)  # /dev/zero must not fill the memory
-    except FileNotFoundError as err:
-        raise ConfigError(f"{path}: no such file") from err
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read: {err.strerror}") from err
-    if len(data) > MAX_FILE_BYTES:
-        raise ConfigError(f"{path}: more than {MAX_FILE_BYTES} bytes, a {what} is far smaller")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise ConfigError(f"{path}: not a YAML text file (invalid UTF-8 at byte {err.start})") \
-            from err
-    depth = 0
-    for line_no, line in enumerate(text.splitlines(), start=1):
-        if len(line) - len(line.lstrip(" ")) > MAX_INDENT:
-            raise ConfigError(f"{path}:{line_no}: indented more than {MAX_INDENT} columns")
-        for ch in line:  # brackets inside quoted strings count too: harmless for our files
-            depth = depth + 1 if ch in "[{" else max(depth - 1, 0) if ch in "]}" else depth
-            if depth > MAX_FLOW_DEPTH:
-                raise ConfigError(f"{path}:{line_no}: nested more than {MAX_FLOW_DEPTH} "
-                                  "levels deep")
-    return text
-
-
-def load_yaml_mapping(path: str | Path) -> LineDict:
-    """Read a YAML file whose top level is a mapping.
+    The file is read by :func:`precheck_yaml` (a regular UTF-8 file under the size cap, not
+    nested too deep), composed with aliases counted, checked for alias expansion, then built.
 
     Args:
         path: file to read.
+        what: what the file is, for messages ("scenario", "measurement file").
 
     Returns:
         The top-level mapping (nested mappings are LineDicts too).
 
     Raises:
-        ConfigError: missing or unreadable file, malformed YAML, duplicate key, or a top level
-            that is not a mapping.
+        ConfigError: missing, unreadable or non-regular file, malformed YAML, too many
+            aliases or an alias bomb, a duplicate key, a number that is not finite or out of
+            range, or a top level that is not a mapping (one line, file:line: key).
     """
     path = Path(path)
-    text = precheck_yaml(path)
+    text = precheck_yaml(path, what)
     loader = None
     try:
-        loader = _StrictLoader(text)  # the reader already checks the characters
-        loader.name = str(path)
-        data = loader.get_single_data()
+        loader = _StrictLoader(text, str(path))  # its reader checks the characters
+        node = loader.get_single_node()
+        if node is None:
+            raise ConfigError(f"{path}: the file is empty")
+        _check_expansion(node, str(path))
+        data = loader.construct_document(node)
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         where = f":{mark.line + 1}" if mark is not None else ""
@@ -141,8 +208,6 @@ def load_yaml_mapping(path: str | Path) -> LineDict:
     finally:
         if loader is not None:
             loader.dispose()
-    if data is None:
-        raise ConfigError(f"{path}: the file is empty")
     if not isinstance(data, LineDict):
         raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
     return data

@@ -2,7 +2,9 @@
 
 Read strictly through the project's YAML loader (``host/configuration/yaml_files.py``):
 unknown and duplicate keys, NaN, wrong shapes and out-of-range numbers are refused in one line
-naming the file, the line and the key. Point lists may live in a CSV file beside the YAML.
+naming the file, the line and the key. Point lists may live in a CSV file beside the YAML, and
+the measured coordinates of a group in a tracker's point-list export (``measured:``, read by
+``pointlists.py``), matched to the nominals by name.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from typing import Any
 import numpy as np
 from dockctl.host.configuration.yaml_files import Section, load_yaml_mapping
 from dockctl.host.errors import ConfigError, InputError
-from dockctl.host.fitting.textfiles import MAX_COORD_MM, precheck_yaml, read_point_csv
+from dockctl.host.fitting.listed import ListedExports
+from dockctl.host.fitting.textfiles import MAX_COORD_MM, read_point_csv
 from dockctl.host.planning.pose import Pose
 
 FORMAT = "dockctl.measurement/1"
@@ -149,33 +152,46 @@ def _pose(sec: Section, key: str) -> Pose:
         raise sec.error(key, str(err)) from err
 
 
-def _point(item: Any, path: Path, where: str) -> Point:
+def _point(item: Any, path: Path, where: str, listed: bool
+           ) -> tuple[Point, tuple[str, int] | None]:
+    """A point of the YAML list, and (name, line) if its measurement is to come from the
+    group's point list (``measured_mm`` absent: ``null`` means not measured)."""
     sec = Section(item, path, where)
     name = sec.str("name")
     if not name.strip() or len(name) > 64:
         raise sec.error("name", f"expected a name of 1-64 characters, got {_short(name)}")
-    point = Point(name, _vector(sec, "nominal_mm", 3), _vector(sec, "measured_mm", 3, True))
+    from_list = listed and not sec.has("measured_mm")
+    measured = None if from_list else _vector(sec, "measured_mm", 3, True)
+    if listed and measured is not None:
+        raise sec.error("measured_mm", "measured twice: here and in the group's point list "
+                        "(measured:); give one")
+    point = Point(name, _vector(sec, "nominal_mm", 3), measured)
     sec.finish()
-    return point
+    return point, ((name, getattr(item, "line", 0)) if from_list else None)
 
 
 def _csv_points(sec: Section, key: str, base: Path) -> list[Point]:
     csv_path = base / sec.str(key)
-    try:
-        rows = read_point_csv(csv_path)
-    except OSError as err:
-        raise sec.error(key, f"cannot read {csv_path}: {err.strerror}") from err
-    except UnicodeDecodeError as err:
-        raise sec.error(key, f"{csv_path}: not UTF-8 text (byte {err.start})") from err
+    rows = read_point_csv(csv_path)
     return [Point(*row) for row in rows]
 
 
-def _points(sec: Section, key: str, base: Path) -> tuple[Point, ...]:
+def _points(sec: Section, key: str, base: Path, exports: ListedExports,
+            measured_key: str) -> tuple[Point, ...]:
     raw = sec.raw(key)
-    if isinstance(raw, str):
+    listed = sec.has(measured_key)
+    wanted: list[tuple[str, int]] = []
+    if isinstance(raw, str) and not listed:
         points = _csv_points(sec, key, base)
+    elif isinstance(raw, (str, dict)):  # nominals in a point list of their own
+        nominal = exports.read(sec, key)
+        points = [Point(p.short_name, p.measured_mm, None) for p in nominal.points]
+        wanted = [(p.short_name, nominal_line(sec, key)) for p in nominal.points]
     elif isinstance(raw, list):
-        points = [_point(item, sec.path, f"{sec.where}.{key}[{i}]") for i, item in enumerate(raw)]
+        parsed = [_point(item, sec.path, f"{sec.where}.{key}[{i}]", listed)
+                  for i, item in enumerate(raw)]
+        points = [p for p, _ in parsed]
+        wanted = [w for _, w in parsed if w is not None]
     else:
         raise sec.error(key, f"expected a list of points or a CSV file name, got {_short(raw)}")
     if len(points) > MAX_POINTS:
@@ -185,10 +201,17 @@ def _points(sec: Section, key: str, base: Path) -> tuple[Point, ...]:
         if p.name in seen:
             raise sec.error(key, f"duplicate point name {p.name!r}")
         seen.add(p.name)
+    if listed:
+        points = exports.fill(sec, measured_key, points, wanted)
     return tuple(points)
 
 
-def _instrument(sec: Section, base: Path
+def nominal_line(sec: Section, key: str) -> int:
+    """The line of ``key`` in the measurement file."""
+    return getattr(sec.data, "key_lines", {}).get(key, 0)
+
+
+def _instrument(sec: Section, base: Path, exports: ListedExports
                 ) -> tuple[str, Accuracy, tuple[float, ...] | None, tuple[Point, ...]]:
     name = sec.str("name", "")
     acc = sec.section("accuracy")
@@ -204,7 +227,8 @@ def _instrument(sec: Section, base: Path
         raise sec.error("pose", "give exactly one of pose (the instrument frame in the world "
                         "frame) or reference_points (world points it is fitted from)")
     pose = _vector(sec, "pose", 6) if sec.has("pose") else None  # any attitude, ±90° pitch too
-    refs = _points(sec, "reference_points", base) if sec.has("reference_points") else ()
+    refs = (_points(sec, "reference_points", base, exports, "reference_measured")
+            if sec.has("reference_points") else ())
     sec.finish()
     return name, accuracy, pose, refs
 
@@ -223,27 +247,22 @@ def load_measurement(path: str | Path) -> Measurement:
             missing key, a value of the wrong shape, not finite or out of range.
     """
     path = Path(path)
-    precheck_yaml(path)
-    try:
-        top = Section(load_yaml_mapping(path), path, "")
-    except RecursionError as err:
-        raise ConfigError(f"{path}: malformed YAML: nesting too deep") from err
-    except ValueError as err:  # e.g. an integer of more digits than Python converts
-        problem = ("a number has more digits than can be read" if "digits" in str(err)
-                   else str(err))
-        raise ConfigError(_one_line(f"{path}: malformed YAML: {problem}")) from err
+    top = Section(load_yaml_mapping(path, "measurement file"), path, "")
     fmt = top.str("format")
     if fmt != FORMAT:
         raise top.error("format", f"expected {FORMAT!r}, got {_short(fmt)}")
     base = path.parent
-    name, accuracy, instrument_pose, refs = _instrument(top.section("instrument"), base)
+    exports = ListedExports(base, str(path))
+    name, accuracy, instrument_pose, refs = _instrument(top.section("instrument"), base,
+                                                        exports)
     mating = top.section("mating")
     contact = _pose(mating, "contact_pose")
-    mating_points = _points(mating, "points", base)
+    mating_points = _points(mating, "points", base, exports, "measured")
     mating.finish()
     moving = top.section("moving")
-    moving_points = _points(moving, "points", base)
+    moving_points = _points(moving, "points", base, exports, "measured")
     moving.finish()
+    exports.finish()
     docking = top.section("docking")
     standoff_mm = _scalar(docking, "standoff_mm", minval=0.0, maxval=1000.0)
     insertion = Insertion(docking.str("insertion", choices=[i.value for i in Insertion]))

@@ -6,8 +6,7 @@ import csv
 import math
 from pathlib import Path
 
-from dockctl.host.configuration.yaml_files import MAX_FILE_BYTES
-from dockctl.host.configuration.yaml_files import precheck_yaml as _precheck
+from dockctl.host.configuration.text_files import read_text_file
 from dockctl.host.errors import ConfigError
 
 MAX_COORD_MM = 1e6  # 1 km: anything larger is a unit mistake, not a measurement
@@ -17,34 +16,15 @@ CSV_HEADER = ("name", "nominal_x_mm", "nominal_y_mm", "nominal_z_mm",
 PointRow = tuple[str, tuple[float, float, float], tuple[float, float, float] | None]
 
 
-def _read_bounded(path: Path) -> bytes:
-    """At most MAX_FILE_BYTES + 1 bytes (``/dev/zero`` must not fill the memory)."""
-    with path.open("rb") as f:
-        return f.read(MAX_FILE_BYTES + 1)
-
-
-def precheck_yaml(path: Path) -> None:
-    """Refuse what would make the YAML parser slow or crash before it sees it (the project's
-    common check, :func:`dockctl.host.configuration.yaml_files.precheck_yaml`)."""
-    try:
-        path.stat()
-    except OSError:
-        return  # the YAML loader reports it
-    _precheck(path, "measurement file")
-
-
 def read_point_csv(csv_path: Path) -> list[PointRow]:
     """The rows of a point-list CSV file: (name, nominal_mm, measured_mm or None).
 
     Raises:
-        OSError, UnicodeDecodeError: unreadable or not UTF-8 (the caller names the key).
-        ConfigError: too large, a wrong header, a short row, an empty or long name, a cell
-            that is not a finite number within ±1 km (naming the file and line).
+        ConfigError: missing, not a regular file, too large, not UTF-8, a wrong header, a
+            short row, an empty or long name, a cell that is not a finite number within
+            ±1 km (naming the file and line).
     """
-    data = _read_bounded(csv_path)
-    if len(data) > MAX_FILE_BYTES:
-        raise ConfigError(f"{csv_path}: more than {MAX_FILE_BYTES} bytes")
-    rows = list(csv.reader(data.decode("utf-8").splitlines()))
+    rows = list(csv.reader(read_text_file(csv_path, "point list").splitlines()))
     if not rows or tuple(c.strip() for c in rows[0]) != CSV_HEADER:
         raise ConfigError(f"{csv_path}:1: header must be {','.join(CSV_HEADER)}")
     points = []

@@ -26,6 +26,7 @@ from __future__ import annotations
 from enum import Enum
 
 import numpy as np
+from dockctl.host.errors import InputError
 from dockctl.host.planning.pose import Pose
 
 
@@ -53,6 +54,14 @@ def ours_to_paper(values: np.ndarray) -> np.ndarray:
 
 
 def pose_from_frame(values: list[float] | np.ndarray, frame: Frame) -> Pose:
-    """Six numbers written in ``frame`` -> our Pose."""
-    v = np.asarray(values, dtype=float)
+    """Six numbers written in ``frame`` -> our Pose.
+
+    Raises:
+        InputError: a value that is not a number or does not fit a float (a 400-digit
+            integer), besides Pose's own checks.
+    """
+    try:
+        v = np.asarray(values, dtype=float)
+    except (OverflowError, ValueError, TypeError) as err:
+        raise InputError(f"a pose needs six numbers that fit a float: {err}") from None
     return Pose.from_sequence(list(paper_to_ours(v) if frame is Frame.PAPER else v))

@@ -58,7 +58,7 @@ CASES = {
     "unknown point key": (_edit("  - name: S1\n", "  - name: S1\n    colour: red\n"),
                           "moving.points[0].colour: unknown key"),
     "NaN coordinate": (_edit("nominal_mm: [-1300.0,", "nominal_mm: [.nan,"),
-                       "must be finite"),
+                       "nominal_mm: .nan is not a finite number"),
     "infinite standoff": (_edit("standoff_mm: 20.0", "standoff_mm: .inf"), "standoff_mm"),
     "negative standoff": (_edit("standoff_mm: 20.0", "standoff_mm: -5"), "below the minimum"),
     "two-number point": (_edit("nominal_mm: [-1300.0, 186.1955, 107.5]",
@@ -80,18 +80,18 @@ CASES = {
                                   "  reference_points:"), "give exactly one of pose"),
     "zero accuracy": (_edit("fixed_um: 15.0, per_m_um: 6.0", "fixed_um: 0, per_m_um: 0"),
                       "accuracy of zero"),
-    "binary file": (_raw(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe"), "not a YAML text file"),
+    "binary file": (_raw(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe"), "bad.yaml:1: not a UTF-8 text file"),
     "control characters": (_raw("format: \x00\x01\x02"), "malformed YAML"),
     "5000-deep nesting": (_raw("a: " + "[" * 5000 + "]" * 5000), "bad.yaml:1: nested more "
                           "than 32 levels deep"),
     "5000-deep mapping": (_raw("a:\n" + "".join(" " * i + "b:\n" for i in range(1, 5000))),
-                          "more than 4000000 bytes"),
+                          "more than 4000000: a measurement file is far smaller"),
     "300-deep mapping": (_raw("a:\n" + "".join(" " * i + "b:\n" for i in range(1, 300))),
                          "bad.yaml:202: indented more than 200 columns"),
     "deep mapping, narrow": (_raw("a:\n" + "".join(" " * (i % 150) + "- b:\n"
                                                    for i in range(1, 3000))), "bad.yaml"),
-    "huge file": (_raw("# " + "x" * 4_000_000), "more than 4000000 bytes"),
-    "endless file": (lambda t: Path("/dev/zero"), "/dev/zero: more than 4000000 bytes"),
+    "huge file": (_raw("# " + "x" * 4_000_000), "4000002 bytes, more than 4000000"),
+    "endless file": (lambda t: Path("/dev/zero"), "/dev/zero: is a character device, not a"),
     "400-digit integer": (_edit("standoff_mm: 20.0", "standoff_mm: " + "9" * 400),
                           "standoff_mm: 999"),
     "400-digit coordinate": (_edit("nominal_mm: [-1300.0,", "nominal_mm: [" + "7" * 400 + ","),
@@ -106,8 +106,8 @@ CASES = {
     "csv NaN": (_csv(HEADER + "S1,nan,0,0,1,2,3\n"), "moving.csv:2: 'S1': must be a finite"),
     "csv short row": (_csv(HEADER + "S1,0,0,0,1,2\n"), "moving.csv:2: expected 7 fields"),
     "csv empty name": (_csv(HEADER + ",0,0,0,1,2,3\n"), "moving.csv:2: expected a name"),
-    "csv missing": (lambda t: _without_csv(t), "cannot read"),
-    "csv binary": (lambda t: _binary_csv(t), "moving.csv: not UTF-8 text"),
+    "csv missing": (lambda t: _without_csv(t), "moving.csv: no such file"),
+    "csv binary": (lambda t: _binary_csv(t), "moving.csv:1: not a UTF-8 text file"),
 }
 
 

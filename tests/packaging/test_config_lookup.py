@@ -20,8 +20,9 @@ from dockctl.host.executor.config import load_machine_config
 from dockctl.host.planning.mechanism import load_mechanism
 
 ROOT = Path(__file__).resolve().parents[2]
-SHIPPED = sorted(
-    p.relative_to(ROOT / "configs").as_posix() for p in (ROOT / "configs").rglob("*.yaml")
+SHIPPED = sorted(  # the configs and the point lists beside the measurement files
+    p.relative_to(ROOT / "configs").as_posix() for p in (ROOT / "configs").rglob("*")
+    if p.suffix in (".yaml", ".csv")
 )
 
 
