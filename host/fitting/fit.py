@@ -9,12 +9,15 @@ standoff along the segment axis. Each fit is a weighted least-squares rigid fit 
 
 from __future__ import annotations
 
+import hashlib
 import logging
 from dataclasses import dataclass
 
 import numpy as np
+from dockctl.host.fitting.diagnose import GroupData, diagnose
 from dockctl.host.fitting.errors import FitError
 from dockctl.host.fitting.measurement import Measurement, Point
+from dockctl.host.fitting.reliability import Detectability, detectability
 from dockctl.host.fitting.results import FitResult, GroupFit, PointResidual
 from dockctl.host.fitting.rigid import Transform, check_geometry, fit_rigid, pose_difference
 from dockctl.host.planning.kinematics import check_reachable
@@ -33,14 +36,20 @@ class FitOptions:
         encoder_tolerance_mm, encoder_tolerance_deg: largest |Δxyz| and |Δangle| between the
             fitted current pose and the encoders' pose.
         trials: Monte Carlo trials for the 1 sigma (0: no uncertainty computed).
-        seed: the Monte Carlo's random seed.
+        seed: the Monte Carlo's random seed; None: derived from the measurement's content
+            (:func:`content_seed`), so a file always gives the same σ and two files are not
+            drawn from the same noise.
+        docking_tolerance_mm, docking_tolerance_deg: a target whose undetectable bump moves
+            the goal by more than this is flagged (configs/machine.yaml ``final_pose_*``).
     """
 
     residual_tolerance_mm: float = 0.2
     encoder_tolerance_mm: float = 0.5
     encoder_tolerance_deg: float = 0.05
     trials: int = 200
-    seed: int = 0
+    seed: int | None = None
+    docking_tolerance_mm: float = 0.05
+    docking_tolerance_deg: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -103,40 +112,58 @@ def _group_fit(group: _Group, sol: _Solution) -> GroupFit:
     delta = _residuals(group, sol)
     norms = np.linalg.norm(delta, axis=1)
     pose = {"reference": sol.instrument, "mating": sol.mating, "moving": sol.moving}[group.name]
+    in_instrument = sol.instrument.rotation.inv().apply(delta)
+    in_group = delta if group.name == "reference" else pose.rotation.inv().apply(delta)
     return GroupFit(
         group=group.name,
         pose=tuple(float(v) for v in pose.pose_array()),
-        residuals=tuple(PointResidual(group.name, n, float(r), tuple(float(v) for v in d))
-                        for n, r, d in zip(group.names, norms, delta)),
+        residuals=tuple(PointResidual(group.name, n, float(r), _xyz(d), _xyz(di), _xyz(dg))
+                        for n, r, d, di, dg in zip(group.names, norms, delta, in_instrument,
+                                                   in_group)),
         rms_mm=float(np.sqrt(np.mean(norms**2))),
         max_mm=float(norms.max()),
         unused=group.unused,
     )
 
 
-def _deleted_residuals(group: _Group, sol: _Solution, weights: np.ndarray) -> np.ndarray:
-    """Each point's distance from the fit of the other points of its group, (N,) mm.
+def _xyz(v: np.ndarray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
-    A bumped target pulls a least-squares fit towards itself and spreads its error over its
-    neighbours (with 5 points the largest residual can sit on another point); left out of
-    the fit it stands out alone. NaN where the other points cannot fix a pose.
-    """
-    out = np.full(len(group.names), np.nan)
-    for i in range(len(group.names)):
-        keep = np.arange(len(group.names)) != i
-        try:
-            check_geometry(group.name, [n for n, k in zip(group.names, keep) if k],
-                           group.nominal_mm[keep])
-        except FitError:
-            continue
-        if group.name == "reference":
-            frame = fit_rigid(group.measured_mm[keep], group.nominal_mm[keep], weights[keep])
-            out[i] = np.linalg.norm(frame.apply(group.measured_mm[i]) - group.nominal_mm[i])
-        else:
-            world = sol.instrument.apply(group.measured_mm)
-            seg = fit_rigid(group.nominal_mm[keep], world[keep], weights[keep])
-            out[i] = np.linalg.norm(world[i] - seg.apply(group.nominal_mm[i]))
-    return out
+
+def content_seed(m: Measurement) -> int:
+    """A u32 Monte Carlo seed from everything the fit reads of the measurement (not its
+    file name): the same content gives the same seed, other content another one."""
+    content = repr((m.instrument, m.accuracy, m.instrument_pose, m.reference_points,
+                    m.mating_points, m.contact_pose.as_array().tolist(), m.moving_points,
+                    m.standoff_mm, m.insertion.value))
+    return int.from_bytes(hashlib.sha256(content.encode()).digest()[:4], "big")
+
+
+def _reliability(m: Measurement, groups: dict[str, _Group], weights: dict[str, np.ndarray],
+                 sigmas: dict[str, np.ndarray], sol: _Solution,
+                 options: FitOptions) -> tuple[Detectability, ...]:
+    """Every target's minimal detectable bias and its effect on the goal (reliability.py)."""
+    goal0 = sol.goal.pose_array()
+    measured = {name: g.measured_mm for name, g in groups.items()}
+    out: list[Detectability] = []
+    for name, g in groups.items():
+        def shift(i: int, j: int, bias_mm: float, name: str = name) -> np.ndarray:
+            bumped = dict(measured)
+            bumped[name] = measured[name].copy()
+            bumped[name][i, j] += bias_mm
+            return pose_difference(_solve(m, groups, bumped, weights).goal.pose_array(), goal0)
+
+        out += detectability(name, g.names, g.measured_mm, sigmas[name], shift,
+                             (options.docking_tolerance_mm, options.docking_tolerance_deg))
+    return tuple(out)
+
+
+def _diagnosis_data(group: _Group, sol: _Solution, weights: np.ndarray) -> GroupData:
+    if group.name == "reference":  # the instrument frame: measured onto world
+        return GroupData(group.name, group.names, group.measured_mm, group.nominal_mm,
+                         weights, group.nominal_mm)
+    return GroupData(group.name, group.names, group.nominal_mm,
+                     sol.instrument.apply(group.measured_mm), weights, group.nominal_mm)
 
 
 def _check_residuals(groups: dict[str, _Group], fits: list[GroupFit], sol: _Solution,
@@ -144,18 +171,8 @@ def _check_residuals(groups: dict[str, _Group], fits: list[GroupFit], sol: _Solu
     worst = max((r for g in fits for r in g.residuals), key=lambda r: r.residual_mm)
     if worst.residual_mm <= tolerance_mm:
         return
-    group = groups[worst.group]
-    deleted = _deleted_residuals(group, sol, weights[worst.group])
-    if np.all(np.isnan(deleted)):
-        culprit, off = worst.name, worst.residual_mm
-    else:
-        k = int(np.nanargmax(deleted))
-        culprit, off = group.names[k], float(deleted[k])
-    raise FitError(
-        f"{worst.group} point {culprit} is {off:.3f} mm off the fit of the other points "
-        f"(largest residual {worst.residual_mm:.3f} mm at {worst.name}, tolerance "
-        f"{tolerance_mm:g} mm): a bumped or moved target; re-measure it or leave its "
-        "measured_mm out")
+    data = _diagnosis_data(groups[worst.group], sol, weights[worst.group])
+    raise FitError(diagnose(data, tolerance_mm, (worst.name, worst.residual_mm)))
 
 
 def _check_encoders(current: Pose, encoder: Pose, options: FitOptions) -> tuple[float, float]:
@@ -172,11 +189,11 @@ def _check_encoders(current: Pose, encoder: Pose, options: FitOptions) -> tuple[
 
 def _monte_carlo(m: Measurement, groups: dict[str, _Group], weights: dict[str, np.ndarray],
                  sigmas: dict[str, np.ndarray], sol: _Solution,
-                 options: FitOptions) -> tuple[np.ndarray, np.ndarray]:
+                 options: FitOptions, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """1 sigma per pose component of the goal and of the current pose, (6,) each."""
     if options.trials < 2:
         return np.full(6, np.nan), np.full(6, np.nan)
-    rng = np.random.default_rng(options.seed)
+    rng = np.random.default_rng(seed)
     goal0, current0 = sol.goal.pose_array(), sol.moving.pose_array()
     goals = np.empty((options.trials, 6))
     currents = np.empty((options.trials, 6))
@@ -225,7 +242,9 @@ def fit_measurement(m: Measurement, mechanism: Mechanism, options: FitOptions = 
     check_reachable(mechanism, contact.as_array(), "fitted contact pose")
     diff = (None, None) if encoder_pose is None else _check_encoders(current, encoder_pose,
                                                                       options)
-    goal_sigma, current_sigma = _monte_carlo(m, groups, weights, sigmas, sol, options)
+    seed = content_seed(m) if options.seed is None else options.seed
+    goal_sigma, current_sigma = _monte_carlo(m, groups, weights, sigmas, sol, options, seed)
+    reliability = _reliability(m, groups, weights, sigmas, sol, options)
     logger.info("fit %s: goal %s, current %s", m.source, goal, current)
     by_name = {g.group: g for g in fits}
     axis = m.insertion.sign * sol.contact.axis()
@@ -236,6 +255,8 @@ def fit_measurement(m: Measurement, mechanism: Mechanism, options: FitOptions = 
         insertion_axis=tuple(float(v) for v in axis),
         goal_sigma=tuple(float(v) for v in goal_sigma),
         current_sigma=tuple(float(v) for v in current_sigma),
-        trials=options.trials, seed=options.seed, encoder_pose=encoder_pose,
+        trials=options.trials, seed=seed, seed_from_content=options.seed is None,
+        detectability=reliability, docking_tolerance_mm=options.docking_tolerance_mm,
+        docking_tolerance_deg=options.docking_tolerance_deg, encoder_pose=encoder_pose,
         encoder_difference_mm=diff[0], encoder_difference_deg=diff[1],
     )

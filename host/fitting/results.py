@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from dockctl.host.fitting.reliability import ALPHA, POWER, Detectability, delta0
 from dockctl.host.planning.pose import POSE_FIELDS, Pose
 
 
@@ -30,17 +31,27 @@ class PointResidual:
         name: the target's name.
         residual_mm: |measured - fitted nominal|, mm (world frame).
         delta_mm: measured - fitted nominal, (x, y, z) mm in the world frame.
+        instrument_delta_mm: the same vector in the instrument's frame (the axes the
+            tracker measured along).
+        group_delta_mm: the same vector in the group's own frame (the segment's; for the
+            reference points the world frame, their own).
     """
 
     group: str
     name: str
     residual_mm: float
     delta_mm: tuple[float, float, float]
+    instrument_delta_mm: tuple[float, float, float] | None = None
+    group_delta_mm: tuple[float, float, float] | None = None
 
     def to_json(self) -> dict:
         """The residual as a JSON-ready dict."""
+        def vec(v: tuple[float, ...] | None) -> list[float] | None:
+            return None if v is None else list(v)
         return {"group": self.group, "name": self.name, "residual_mm": self.residual_mm,
-                "delta_mm": list(self.delta_mm)}
+                "delta_mm": list(self.delta_mm),
+                "instrument_delta_mm": vec(self.instrument_delta_mm),
+                "group_delta_mm": vec(self.group_delta_mm)}
 
 
 @dataclass(frozen=True)
@@ -86,6 +97,9 @@ class FitResult:
         insertion_axis: unit vector (world) the segment travels from goal to contact.
         goal_sigma, current_sigma: Monte Carlo 1 sigma per pose component (mm, deg).
         trials, seed: the Monte Carlo's size and seed.
+        seed_from_content: the seed was derived from the measurement's content (not given).
+        detectability: every target's minimal detectable bias and its effect on the goal.
+        docking_tolerance_mm, docking_tolerance_deg: what a goal shift is compared with.
         encoder_pose: the encoders' pose it was checked against, if any.
         encoder_difference_mm, encoder_difference_deg: |Δxyz| and max |Δangle| to it.
     """
@@ -104,6 +118,10 @@ class FitResult:
     current_sigma: tuple[float, ...]
     trials: int
     seed: int
+    seed_from_content: bool = False
+    detectability: tuple[Detectability, ...] = ()
+    docking_tolerance_mm: float = 0.05
+    docking_tolerance_deg: float = 0.01
     encoder_pose: Pose | None = None
     encoder_difference_mm: float | None = None
     encoder_difference_deg: float | None = None
@@ -124,7 +142,13 @@ class FitResult:
             "insertion_axis": list(self.insertion_axis),
             "goal_sigma": _sigma_json(self.goal_sigma),
             "current_sigma": _sigma_json(self.current_sigma),
-            "monte_carlo": {"trials": self.trials, "seed": self.seed},
+            "monte_carlo": {"trials": self.trials, "seed": self.seed,
+                            "seed_from": "content" if self.seed_from_content else "given"},
+            "detectability": {
+                "alpha": ALPHA, "power": POWER, "delta0": delta0(),
+                "docking_tolerance_mm": self.docking_tolerance_mm,
+                "docking_tolerance_deg": self.docking_tolerance_deg,
+                "targets": [d.to_json() for d in self.detectability]},
             "instrument_pose": pose_json(self.instrument_pose),
             "reference": None if self.reference is None else self.reference.to_json(),
             "mating": self.mating.to_json(),

@@ -98,7 +98,10 @@ def fit_rigid(nominal_mm: np.ndarray, measured_mm: np.ndarray, weights: np.ndarr
     w = weights / weights.sum()
     c_nom = w @ nominal_mm
     c_meas = w @ measured_mm
-    rotation, _ = Rotation.align_vectors(measured_mm - c_meas, nominal_mm - c_nom, weights=w)
+    with warnings.catch_warnings():  # a mirrored set: "poorly defined"; named by diagnose.py
+        warnings.simplefilter("ignore", UserWarning)
+        rotation, _ = Rotation.align_vectors(measured_mm - c_meas, nominal_mm - c_nom,
+                                             weights=w)
     return Transform(rotation, c_meas - rotation.apply(c_nom))
 
 

@@ -98,3 +98,53 @@ def test_hostile_file_refused(kind: Kind, case: str, workdir: Path) -> None:
     argv = [a.replace("{file}", str(shown)) for a in kind.argv]
     proc, wall_s = _run(argv, workdir)
     _check_refusal(proc, wall_s, shown, line, fragment, workdir, before)
+
+
+POINT_LIST = "measurements/demo-tracker-export.csv"
+POINT_LIST_CASES = {  # case -> (spoilt text of S1's x, or None; the refusal's fragment)
+    "400-digit integer": ("9" * 400, "is not a finite coordinate"),
+    "1e999": ("1e999", "1e999 is not a finite coordinate"),
+    "NaN": ("nan", "nan is not a finite coordinate"),
+    "inf": ("-inf", "-inf is not a finite coordinate"),
+    "duplicate point": (None, "is listed twice"),
+    "non-UTF-8": (None, "not a UTF-8 text file"),
+    "over the size cap": (None, "more than 4000000"),
+    "FIFO": (None, "FIFO"),
+    "device": (None, "character device"),
+    "directory": (None, "directory"),
+}
+
+
+@pytest.mark.parametrize("case", POINT_LIST_CASES)
+def test_hostile_point_list_refused(case: str, workdir: Path) -> None:
+    """A measurement file's tracker point list, as `dockctl fit` reads it."""
+    target = workdir / "configs" / POINT_LIST
+    yaml_path = workdir / "configs" / "measurements" / "demo-tracker.yaml"
+    text = target.read_text(encoding="utf-8")
+    s1 = "DOCK-0413::Moving::S1,3756.0701,"
+    line = text[: text.index(s1)].count("\n") + 1
+    spoilt, fragment = POINT_LIST_CASES[case]
+    shown: Path = target
+    if spoilt is not None:
+        target.write_text(text.replace(s1, s1.replace("3756.0701", spoilt)), encoding="utf-8")
+    elif case == "duplicate point":
+        target.write_text(text.replace(s1, s1.replace("S1", "S2")), encoding="utf-8")
+        line += 1  # S2's own row comes after the spoilt S1 row
+    elif case in ("non-UTF-8", "over the size cap"):
+        extra = b"// \xff\xfe\n" if case == "non-UTF-8" else b"// " + b"x" * 4_000_001 + b"\n"
+        target.write_bytes(target.read_bytes() + extra)
+        line = text.count("\n") + 1 if case == "non-UTF-8" else None
+    else:
+        target.unlink()
+        line = None
+        if case == "FIFO":
+            os.mkfifo(target)
+        elif case == "directory":
+            target.mkdir()
+        else:
+            shown = Path("/dev/zero")
+            yaml_path.write_text(yaml_path.read_text(encoding="utf-8").replace(
+                "demo-tracker-export.csv", "/dev/zero"), encoding="utf-8")
+    before = {str(p.relative_to(workdir)) for p in workdir.rglob("*") if p.is_file()}
+    proc, wall_s = _run(["fit", str(yaml_path)], workdir)
+    _check_refusal(proc, wall_s, shown, line, fragment, workdir, before)

@@ -11,9 +11,9 @@ import pytest
 
 from dockctl.host.errors import ReachError
 from dockctl.host.fitting import FitError, FitOptions, fit_measurement, load_measurement
+from dockctl.host.fitting.fit import content_seed
 from dockctl.host.fitting.rigid import pose_difference
 from dockctl.host.planning import Pose
-
 from fitting_helpers import (DEMO_MEASUREMENT, EXACT, FIXED_15UM, GOAL, MECHANISM, START,
                              fit_file, measure_file)
 
@@ -98,7 +98,12 @@ def test_collinear_targets_refused(tmp_path: Path) -> None:
 
 
 def test_scale_error_of_the_instrument_is_refused(tmp_path: Path) -> None:
-    with pytest.raises(FitError, match="off the fit of the other points"):
+    """A uniform scale error is named with its ppm; one along a single axis is no similarity,
+    and no single point's removal explains it."""
+    with pytest.raises(FitError, match=r"reference points: the measured set is 1\.0003 times "
+                       r"the size of the nominal one \(a scale error of \+300 ppm"):
+        fit_file(measure_file(tmp_path, replace(EXACT, scale_error_ppm=(300.0,) * 3)))
+    with pytest.raises(FitError, match="more than one point is off"):
         fit_file(measure_file(tmp_path, replace(EXACT, scale_error_ppm=(300.0, 0.0, 0.0))))
     fit = fit_file(measure_file(tmp_path, replace(EXACT, scale_error_ppm=(10.0, 10.0, 10.0))))
     assert 1e-3 < fit.moving.max_mm < 0.2
@@ -151,7 +156,10 @@ def test_to_json_is_the_whole_result() -> None:
     assert doc["goal_sigma"]["gamma_deg"] == fit.goal_sigma[5]
     assert [p["name"] for p in doc["moving"]["points"]] == [f"S{i}" for i in range(1, 9)]
     assert doc["reference"]["rms_mm"] == fit.reference.rms_mm
-    assert doc["monte_carlo"] == {"trials": 20, "seed": 0}
+    assert doc["monte_carlo"] == {"trials": 20, "seed": content_seed(load_measurement(
+        DEMO_MEASUREMENT)), "seed_from": "content"}
+    assert [t["name"] for t in doc["detectability"]["targets"]][:2] == ["R1", "R2"]
+    assert doc["moving"]["points"][0]["instrument_delta_mm"] is not None
     no_mc = fit_file(DEMO_MEASUREMENT, trials=0).to_json()
     assert set(no_mc["goal_sigma"].values()) == {None}
 

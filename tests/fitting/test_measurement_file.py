@@ -166,7 +166,8 @@ def test_fit_prints_poses_residuals_and_sigma(capsys) -> None:
     assert main(["fit", str(DEMO_MEASUREMENT), "--trials", "20"]) == 0
     out = capsys.readouterr().out
     for words in ("current pose  [500.2", "goal pose     [455.4", "± [", "standoff 20 mm",
-                  "moving    residuals RMS", "20 trials, seed 0"):
+                  "moving    residuals RMS", "20 trials, seed ", "from the file's content",
+                  "detectability (alpha 0.1%, power 80%)", "ref R1 "):
         assert words in out
 
 

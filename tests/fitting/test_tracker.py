@@ -96,7 +96,7 @@ def test_config_errors_name_the_key(raw, words: str) -> None:
 @pytest.mark.parametrize("args, words", [
     (["--true-pose", "1,2,3"], "expected 6 finite numbers"),
     (["--true-pose", "1,2,3,4,5,x"], "not numbers"),
-    (["--true-pose", DEMO_POSE, "--config", "/nonexistent.yaml"], "cannot read tracker config"),
+    (["--true-pose", DEMO_POSE, "--config", "/nonexistent.yaml"], "/nonexistent.yaml: cannot read"),
 ])
 def test_cli_bad_input_one_line_exit_2(tmp_path: Path, capsys, args, words: str) -> None:
     assert main([*args, "--out", str(tmp_path / "m.yaml")]) == 2
