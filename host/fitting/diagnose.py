@@ -81,7 +81,7 @@ def _scale_message(g: GroupData, tolerance_mm: float) -> str | None:
     r = measured_over_nominal
     for ratio, words in UNIT_RATIOS:
         if abs(r / ratio - 1.0) < RATIO_MATCH:
-            return (f"{g.group} points: the measured set is {r:.6g} times the size of the "
+            return (f"{g.group} points: the measured set is {r:.4g} times the size of the "
                     f"nominal one: {words}; state the unit or convert")
     return (f"{g.group} points: the measured set is {r:.6g} times the size of the nominal "
             f"one (a scale error of {(r - 1.0) * 1e6:+.0f} ppm: instrument scale or "
