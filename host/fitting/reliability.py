@@ -20,7 +20,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 ALPHA = 0.001
 """Significance level of the test each MDB refers to (0.1 %, two-sided)."""
@@ -30,6 +29,8 @@ POWER = 0.80
 
 def delta0(alpha: float = ALPHA, power: float = POWER) -> float:
     """Baarda's non-centrality bound sqrt(λ0) for a one-dimensional test."""
+    from scipy import stats  # here: importing scipy.stats costs ~0.3 s of every CLI start
+
     return float(stats.norm.ppf(1.0 - alpha / 2.0) + stats.norm.ppf(power))
 
 
