@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 import random
 from dataclasses import dataclass
 from importlib import resources
@@ -212,8 +213,8 @@ def _positive(name: str, key: str, value: Any) -> float:
         number = float(value)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"{name}.{key}={value!r} is not a number") from err
-    if not number > 0.0:
-        raise ConfigError(f"{name}.{key}={number} must be > 0")
+    if not 0.0 < number < math.inf:  # a quoted "1e999" is a string float() makes inf
+        raise ConfigError(f"{name}.{key}={number} must be a finite number > 0")
     return number
 
 
