@@ -31,11 +31,11 @@ def _hostile(tmp_path: Path, kind: str) -> Path:
 
 
 @pytest.mark.parametrize("kind, needle", [
-    ("binary", "not a YAML text file"),
+    ("binary", "not a UTF-8 text file"),
     ("deep-flow", "nested more than"),
     ("deep-block", "indented more than"),
     ("huge-int", "out of range"),
-    ("huge-file", "more than 4000000 bytes"),
+    ("huge-file", "bytes, more than 4000000"),
 ])
 @pytest.mark.parametrize("loader", [load_machine_config, load_mechanism, load_scenario])
 def test_hostile_config_is_one_clear_line(tmp_path, kind, needle, loader):
