@@ -49,25 +49,28 @@ def run_fit(args: argparse.Namespace) -> int:
     """Parse, fit, print."""
     from dockctl.host.cli.args import parse_float, parse_int, parse_pose
     from dockctl.host.executor.config import load_machine_config
-    from dockctl.host.fitting import FitOptions, fit_measurement, load_measurement
+    from dockctl.host.fitting import load_measurement
     from dockctl.host.planning.mechanism import load_mechanism
 
-    tolerances = load_machine_config(args.machine).tolerances
-    options = FitOptions(
-        residual_tolerance_mm=parse_float(args.residual_tolerance_mm, "residual-tolerance-mm",
-                                          0.0),
-        trials=parse_int(args.trials, "trials", 2),
-        seed=None if args.seed is None else parse_int(args.seed, "seed", 0, 2**32 - 1),
-        docking_tolerance_mm=tolerances.final_pose_mm,
-        docking_tolerance_deg=tolerances.final_pose_deg)
-    if options.trials > 100_000:
-        raise InputError(f"--trials: at most 100000, got {options.trials}")
+    tolerance_mm = parse_float(args.residual_tolerance_mm, "residual-tolerance-mm", 0.0)
+    trials = parse_int(args.trials, "trials", 2)
+    if trials > 100_000:
+        raise InputError(f"--trials: at most 100000, got {trials}")
+    seed = None if args.seed is None else parse_int(args.seed, "seed", 0, 2**32 - 1)
     encoder = None if args.encoder_pose is None else parse_pose(args.encoder_pose,
                                                                 "encoder-pose")
-    mechanism = load_mechanism(args.mechanism)  # None: found by find_config
+    # every file is read (and a bad one refused) before the fit's scipy is imported
     measurement = find_config(f"measurements/{PurePath(args.file).name}", args.file,
                               option="measurement").path  # as given, ./configs/, packaged
-    result = fit_measurement(load_measurement(measurement), mechanism, options, encoder)
+    m = load_measurement(measurement)
+    tolerances = load_machine_config(args.machine).tolerances
+    mechanism = load_mechanism(args.mechanism)  # None: found by find_config
+    from dockctl.host.fitting import FitOptions, fit_measurement
+
+    options = FitOptions(residual_tolerance_mm=tolerance_mm, trials=trials, seed=seed,
+                         docking_tolerance_mm=tolerances.final_pose_mm,
+                         docking_tolerance_deg=tolerances.final_pose_deg)
+    result = fit_measurement(m, mechanism, options, encoder)
     if args.json:
         print(json.dumps(result.to_json(), indent=1))
         _warn_detectability(result)

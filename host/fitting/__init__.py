@@ -11,29 +11,50 @@
 Format, conventions and choices: docs/fitting.md.
 """
 
-from dockctl.host.fitting.align import (
-    AlignIteration,
-    AlignResult,
-    AlignSettings,
-    AlignTarget,
-    DockPoses,
-    align,
-    dock_from_measurement,
-    dock_poses,
-)
-from dockctl.host.fitting.command import run_measure_command
-from dockctl.host.fitting.errors import AlignmentFault, FitError
-from dockctl.host.fitting.fit import FitOptions, fit_measurement
-from dockctl.host.fitting.measurement import (
-    FORMAT,
-    Accuracy,
-    Insertion,
-    Measurement,
-    Point,
-    load_measurement,
-)
-from dockctl.host.fitting.results import FitResult, GroupFit, PointResidual
-from dockctl.host.fitting.rigid import Transform, check_geometry, fit_rigid
+import importlib
+import sys
+import types
+from typing import Any
+
+#: Where each public name lives: imported on first use (PEP 562), so that reading and refusing
+#: a measurement file does not first import scipy (``dockctl fit`` refuses a bad file sooner).
+_HOME = {
+    "AlignIteration": "align", "AlignResult": "align", "AlignSettings": "align",
+    "AlignTarget": "align", "DockPoses": "align", "align": "align",
+    "dock_from_measurement": "align", "dock_poses": "align",
+    "run_measure_command": "command",
+    "AlignmentFault": "errors", "FitError": "errors",
+    "FitOptions": "fit", "fit_measurement": "fit",
+    "FORMAT": "measurement", "Accuracy": "measurement", "Insertion": "measurement",
+    "Measurement": "measurement", "Point": "measurement", "load_measurement": "measurement",
+    "FitResult": "results", "GroupFit": "results", "PointResidual": "results",
+    "Transform": "rigid", "check_geometry": "rigid", "fit_rigid": "rigid",
+}
+
+
+class _Package(types.ModuleType):
+    """``align`` is both a sub-module and the function it defines: importing the sub-module
+    would set the package's ``align`` to the module; the function stays the public name."""
+
+    @property
+    def align(self) -> Any:
+        return importlib.import_module(f"{__name__}.align").align
+
+    @align.setter
+    def align(self, _module: Any) -> None:
+        pass  # the import system's binding of the sub-module: ``align`` stays the function
+
+
+sys.modules[__name__].__class__ = _Package
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _HOME:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "FORMAT",
