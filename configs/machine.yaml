@@ -64,10 +64,18 @@ tolerances:
   jog_max_deg: 5.0
 
 planning:                  # how `dockctl dock` plans (LC-SSA from the measured pose)
-  # The paper's t_max = 450 s puts its average-optimal point at 70-170 s on these moves (its
-  # min-max normalised sum weighs a front that reaches 450 s; docs/planner.md, Benchmarks);
-  # an operator's dock uses 100 s: the same rule then lands at ~20-30 s, still far below the
-  # jerk limit. `dockctl plan` keeps 450 s to compare with the paper. --t-max-s overrides.
+  # The rule that picks the executed trajectory (docs/planner.md, Selection): `margins` takes
+  # the fastest shape of the Pareto set timed so that every joint's peak |velocity|,
+  # |acceleration| and |jerk| stay within these fractions of its limits (about 1.1 x the
+  # time-optimal bound, the same for every seed); `average` is the paper's eq. 31 (its time
+  # depends on t_max and the seed), `fastest` the fastest point at the limits themselves.
+  # --select overrides.
+  select: margins
+  velocity_fraction: 1.0
+  accel_fraction: 0.9
+  jerk_fraction: 0.8
+  # The upper time bound shapes the front, and so only the `average` rule (the paper's 450 s
+  # puts that point at 70-170 s on these moves); `dockctl plan` keeps 450 s. --t-max-s.
   t_max_s: 100.0
   population: 100
   iterations: 150

@@ -38,9 +38,11 @@ from dockctl.host.executor.operations import (
     resample_profile,
     run_stream,
 )
+from dockctl.host.executor.sections import DOCK_SELECT
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose, check_reachable, load_mechanism, load_scenario
 from dockctl.host.planning.output import load_plan
+from dockctl.host.planning.pace import Margins
 from dockctl.host.recording import (
     EventKind,
     RecordingError,
@@ -107,8 +109,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", default="0", metavar="N")
     p.add_argument("--t-max-s", metavar="S", help="upper time bound, s (default: "
                    "configs/machine.yaml planning.t_max_s = 100)")
-    p.add_argument("--select", default="average", choices=("average", "fastest"),
-                   help="average-optimal point (paper, default) or the fastest verified point")
+    p.add_argument("--select", choices=DOCK_SELECT, help="margins: the fastest trajectory "
+                   "within configs/machine.yaml planning's fractions of every limit (default); "
+                   "average: the paper's average-optimal point; fastest: at the limits")
     _common(p)
     p.set_defaults(func=run_dock)
 
@@ -287,7 +290,9 @@ def _planner_settings(args, cfg) -> PlannerSettings:
         seed=parse_int(args.seed, "seed", 0, 2**32 - 1),
         t_max_s=cfg.planning.t_max_s if args.t_max_s is None else
         parse_float(args.t_max_s, "t-max-s", above=0.0, maximum=3600.0),
-        select=args.select)
+        select=cfg.planning.select if args.select is None else args.select,
+        margins=Margins(velocity=cfg.planning.velocity_fraction,
+                        accel=cfg.planning.accel_fraction, jerk=cfg.planning.jerk_fraction))
 
 
 def _dock_request(args, mech, cfg) -> DockRequest:

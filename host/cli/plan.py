@@ -27,6 +27,7 @@ from dockctl.host.optimise import (
 from dockctl.host.optimise.selection import parse_select
 from dockctl.host.planning.mechanism import load_mechanism
 from dockctl.host.planning.output import DEFAULT_PERIOD_S, check_output_dir, write_plan
+from dockctl.host.planning.pace import Margins
 from dockctl.host.planning.scenario import load_scenario
 
 if TYPE_CHECKING:
@@ -78,9 +79,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "ruckig time-optimal profile (ruckig, default) or not at all (none)")
     p.add_argument("--archive-size", default=str(DEFAULT_ARCHIVE_SIZE), metavar="N",
                    help=f"Pareto archive bound (default {DEFAULT_ARCHIVE_SIZE}; 0 = unbounded)")
-    p.add_argument("--select", default="average", metavar="RULE",
-                   help="which Pareto point goes into profile.csv: average (default, paper eq. "
-                   "31), fastest, smoothest, easiest or index:K (row K of pareto.csv)")
+    p.add_argument("--select", default="margins", metavar="RULE",
+                   help="which trajectory goes into profile.csv: margins (default, the fastest "
+                   "Pareto shape timed to --margins, as dockctl dock runs it), average (paper "
+                   "eq. 31), fastest, smoothest, easiest or index:K (row K of pareto.csv)")
+    p.add_argument("--margins", default="1,0.9,0.8", metavar="V,A,J",
+                   help="shares of every joint's velocity, acceleration and jerk limit the "
+                   "margins rule may use (default 1,0.9,0.8, as configs/machine.yaml planning)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     p.set_defaults(func=run_plan)
 
@@ -97,6 +102,21 @@ def parse_weights(text: str) -> tuple[float, float, float]:
     if not all(math.isfinite(w) and w >= 0 for w in weights) or not any(weights):
         raise InputError(f"--weights: need finite numbers >= 0, not all zero, got {text!r}")
     return weights  # type: ignore[return-value]
+
+
+def parse_margins(text: str) -> Margins:
+    """``V,A,J`` -> the margins rule's shares of the velocity, acceleration and jerk limits."""
+    parts = text.split(",")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise InputError(f"--margins: expected 3 comma-separated fractions, got {text!r}")
+    try:
+        return Margins(*values)
+    except InputError as err:
+        raise InputError(f"--margins: {err}") from None
 
 
 def _int(text: str, option: str, minimum: int, maximum: int | None = None) -> int:
@@ -165,6 +185,7 @@ def summary(result: PlanResult, out: Path | None) -> dict:
         "weights": list(result.weights),
         "pareto_size": int(len(result.pareto_F)),
         "select": result.select,
+        "rule": result.margins.describe() if result.margins is not None else None,
         "selected_index": result.selected_index,
         "seeding": "ruckig" if result.seeding else "none",
         "archive_size": result.archive_size,
@@ -200,6 +221,7 @@ def run_plan(args: argparse.Namespace) -> int:
         parse_select(args.select)
     except ValueError as err:
         raise InputError(f"--{err}") from None
+    margins = parse_margins(args.margins)
     out = Path(args.out) if args.out is not None else None
     if out is not None:
         check_output_dir(out)
@@ -209,7 +231,8 @@ def run_plan(args: argparse.Namespace) -> int:
     options = PlannerOptions(t_max_s=t_max_s)
     result = _plan_with_progress(
         start, goal, mechanism, algorithm, population, iterations, seed, options, weights,
-        seeding=args.seeding == "ruckig", archive_size=archive_size, select=args.select)
+        seeding=args.seeding == "ruckig", archive_size=archive_size, select=args.select,
+        margins=margins)
     if out is not None:
         write_plan(result, out, period_s)
     info = summary(result, out)
@@ -221,6 +244,7 @@ def run_plan(args: argparse.Namespace) -> int:
               f"n_act {o['n_act']:.3f} ({info['select']} of {info['pareto_size']}, t_max "
               f"{info['t_max_s']:g} s); bound {info['bound_T_s']:.3f} s, ratio "
               f"{info['ratio']:.3f}; fastest {info['min_time_T_s']:.3f} s"
+              + (f"; rule: {info['rule']}" if info.get("rule") else "")
               + (f"; written to {out}" if out is not None else ""))
     return 0
 

@@ -31,6 +31,7 @@ from dockctl.host.executor.planner_process import plan_in_subprocess
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose
 from dockctl.host.planning.output import plan_document
+from dockctl.host.planning.pace import Margins, peak_fractions
 from dockctl.host.planning.pose import POSE_FIELDS
 from dockctl.host.planning.problem import PlannerOptions
 from dockctl.host.recording import EventKind
@@ -61,7 +62,8 @@ class PlannerSettings:
     iterations: int
     seed: int
     t_max_s: float
-    select: str  # "average" (the paper's average-optimal point) or "fastest"
+    select: str  # "margins" (default), "average" (the paper's eq. 31) or "fastest"
+    margins: Margins = Margins()
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,27 @@ class DockRequest:
 
 
 @dataclass(frozen=True)
+class PlanFigures:
+    """The executed plan against the move's time-optimal bound (plan.json's figures)."""
+
+    bound_s: float
+    ratio: float
+    select: str
+    rule: str
+    peak_fractions: dict
+
+    @classmethod
+    def of(cls, result, select: str) -> PlanFigures:
+        rule = result.margins.describe() if result.margins is not None else select
+        return cls(bound_s=result.bound.T_bound_s, ratio=result.ratio, select=select, rule=rule,
+                   peak_fractions=peak_fractions(result.selected))
+
+    def to_json(self) -> dict:
+        return {"bound_T_s": self.bound_s, "ratio": self.ratio, "select": self.select,
+                "rule": self.rule, "peak_fraction_of_limits": dict(self.peak_fractions)}
+
+
+@dataclass(frozen=True)
 class DockSummary:
     """What the operator is told after a dock."""
 
@@ -98,9 +121,11 @@ class DockSummary:
     feedback_frames_lost: int
     min_stream_margin_s: float
     receive_backlog_p99_s: float
+    plan: PlanFigures | None = None
 
     def to_json(self) -> dict:
         return {
+            **({} if self.plan is None else self.plan.to_json()),
             "total_time_s": self.total_time_s,
             "planned_time_s": self.planned_time_s,
             "wall_time_s": self.wall_time_s,
@@ -158,14 +183,18 @@ def plan_move(session: Session, start: Pose, goal: Pose, settings: PlannerSettin
     with bar(f"{settings.algorithm} {what}", settings.iterations) as tick:
         result = plan_in_subprocess(start, goal, session.mech, settings.algorithm,
                                     settings.population, settings.iterations, settings.seed,
-                                    PlannerOptions(t_max_s=settings.t_max_s), progress=tick)
-    point = result.selected if select == "average" else result.min_time
+                                    PlannerOptions(t_max_s=settings.t_max_s), progress=tick,
+                                    select=select, margins=settings.margins)
+    point = result.selected
+    figures = PlanFigures.of(result, select)
+    say(f"{what}: {point.T_total_s:.2f} s = {figures.ratio:.3f} x the time-optimal bound "
+        f"{figures.bound_s:.2f} s; rule {select}: {figures.rule}")
     doc = plan_document(result, session.cfg.stream.period_s, 0)
     doc["segment"] = what
     doc["selected_for_execution"] = select
     doc.update(extra or {})
     session.recorder.plan(doc)
-    return point.trajectory, point.T_total_s
+    return point.trajectory, point.T_total_s, figures
 
 
 def _given_plan(session: Session, current: Pose, loaded) -> tuple[np.ndarray, float]:
@@ -196,20 +225,21 @@ def dock(session: Session, request: DockRequest, say: Say = print,
     require_homed(session, "dock")
     current, _ = measured_pose(session)
     if request.start is not None and not _small(current, request.start):
-        traj, _ = plan_move(session, current, request.start, request.planner, "fastest",
-                            "approach", say, bar)
+        traj, _, _ = plan_move(session, current, request.start, request.planner, "margins",
+                               "approach", say, bar)
         rec.event(EventKind.MOTION, "segment approach")
         with bar("approach", 1.0) as tick:
             run_stream(session, sample_trajectory(traj, cfg.stream.period_s), request.start,
                        "approach", progress=tick)
         current, _ = measured_pose(session)
+    figures = None
     if request.plan is not None:
         setpoints, planned = _given_plan(session, current, request.plan)
     elif _small(current, request.goal):
         raise InputError(f"already at the goal {request.goal}")
     else:
-        traj, planned = plan_move(session, current, request.goal, request.planner,
-                                  request.planner.select, "dock", say, bar)
+        traj, planned, figures = plan_move(session, current, request.goal, request.planner,
+                                           request.planner.select, "dock", say, bar)
         setpoints = sample_trajectory(traj, cfg.stream.period_s)
     setpoints[0] = session.axes.positions()  # the drives' own position, within quantisation
     rec.event(EventKind.MOTION, "segment dock")
@@ -226,4 +256,5 @@ def dock(session: Session, request: DockRequest, say: Say = print,
         final_pose=tuple(pose.as_array().tolist()), final_pose_error=tuple(err.tolist()),
         feedback_periods_incomplete=result.periods_incomplete,
         feedback_frames_lost=result.feedback_frames_lost,
-        min_stream_margin_s=result.min_margin_s, receive_backlog_p99_s=result.backlog_p99_s)
+        min_stream_margin_s=result.min_margin_s, receive_backlog_p99_s=result.backlog_p99_s,
+        plan=figures)

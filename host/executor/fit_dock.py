@@ -160,8 +160,8 @@ def _stand_where_measured(session: Session, current: Pose, fit: FitResult,
                                            and np.max(np.abs(d[3:])) <= f.encoder_tolerance_deg):
         return current
     say("embedded virtual axes: moving the virtual segment to the measured current pose first")
-    traj, _ = plan_move(session, current, fit.current_pose, planner, "fastest", "approach",
-                        say, bar, extra={"fit": fit.to_json()})
+    traj, _, _ = plan_move(session, current, fit.current_pose, planner, "fastest", "approach",
+                           say, bar, extra={"fit": fit.to_json()})
     session.recorder.event(EventKind.MOTION, "segment approach")
     run_stream(session, sample_trajectory(traj, session.cfg.stream.period_s), fit.current_pose,
                "approach")
@@ -193,9 +193,9 @@ def dock_from_fit(session: Session, request: FitDockRequest, say: Say = print,
     planned = dock_time = 0.0
     following = np.zeros(8)
     if not _small(current, poses.standoff_pose):
-        traj, planned = plan_move(session, current, poses.standoff_pose, request.planner,
-                                  request.planner.select, "dock", say, bar,
-                                  extra={"fit": fit.to_json()})
+        traj, planned, _ = plan_move(session, current, poses.standoff_pose, request.planner,
+                                     request.planner.select, "dock", say, bar,
+                                     extra={"fit": fit.to_json()})
         setpoints = sample_trajectory(traj, cfg.stream.period_s)
         setpoints[0] = session.axes.positions()
         rec.event(EventKind.MOTION, "segment dock")

@@ -20,6 +20,7 @@ from collections.abc import Callable
 from dockctl.host.errors import PlanningError
 from dockctl.host.executor.priority import LOW_PRIORITY_LAUNCH, lower_priority
 from dockctl.host.planning.mechanism import Mechanism
+from dockctl.host.planning.pace import Margins
 from dockctl.host.planning.plan import PlanResult, plan
 from dockctl.host.planning.pose import Pose
 from dockctl.host.planning.problem import PlannerOptions
@@ -29,14 +30,16 @@ _PROGRESS = "dockctl-progress"
 
 def plan_in_subprocess(start: Pose, goal: Pose, mechanism: Mechanism, algorithm: str,
                        population: int, iterations: int, seed: int, options: PlannerOptions,
-                       progress: Callable[[int, int], None] | None = None) -> PlanResult:
+                       progress: Callable[[int, int], None] | None = None,
+                       select: str = "average", margins: Margins | None = None) -> PlanResult:
     """:func:`dockctl.host.planning.plan.plan` in a child process (same arguments, same result).
 
     Raises:
         whatever ``plan`` raises (ReachError, PlanningError, InputError), re-raised here;
         PlanningError if the child dies.
     """
-    args = (start, goal, mechanism, algorithm, population, iterations, seed, options)
+    args = (start, goal, mechanism, algorithm, population, iterations, seed, options, select,
+            margins)
     launch = LOW_PRIORITY_LAUNCH.format(module="dockctl.host.executor.planner_process")
     proc = subprocess.Popen([sys.executable, "-c", launch],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -81,7 +84,8 @@ def _child() -> int:
     def tick(t: int, total: int, n_eval: int) -> None:
         print(f"{_PROGRESS} {t} {total}", file=sys.stderr, flush=True)
     try:
-        result = (True, plan(*args[:7], options=args[7], progress=tick))
+        result = (True, plan(*args[:7], options=args[7], progress=tick, select=args[8],
+                             margins=args[9]))
     except Exception as err:  # sent back and re-raised in the parent
         result = (False, err)
     sys.stdout.buffer.write(pickle.dumps(result))

@@ -17,6 +17,9 @@ from dockctl.host.devices.settings import HomingSpec
 from dockctl.protocol.joints import JOINT_NAMES, JOINTS
 from dockctl.protocol.timing import SUPPORTED_PERIODS_US
 
+DOCK_SELECT = ("margins", "average", "fastest")
+"""The rules ``dock`` can execute (configs/machine.yaml ``planning.select``, ``--select``)."""
+
 
 @dataclass(frozen=True)
 class StreamSection:
@@ -222,18 +225,33 @@ class TolerancesSection:
 
 @dataclass(frozen=True)
 class PlanningSection:
-    """``planning``: how ``dock`` plans (``dockctl plan`` keeps the paper's t_max = 450 s)."""
+    """``planning``: how ``dock`` plans (``dockctl plan`` keeps the paper's t_max = 450 s).
+
+    ``select`` is the dock's rule (``margins``: the fastest shape timed so that every joint's
+    peak |v|, |a|, |jerk| stay within ``*_fraction`` of its limits; ``average``: the paper's
+    eq. 31; ``fastest``: at the limits themselves), docs/planner.md.
+    """
 
     t_max_s: float = 100.0
     population: int = 100
     iterations: int = 150
+    select: str = "margins"
+    velocity_fraction: float = 1.0
+    accel_fraction: float = 0.9
+    jerk_fraction: float = 0.8
 
     @classmethod
     def from_section(cls, pl: Section) -> PlanningSection:
+        d = cls()
         out = cls(
             t_max_s=pl.float("t_max_s", above=0.0, maxval=3600.0),
             population=pl.int("population", minval=4),
             iterations=pl.int("iterations", minval=1),
+            select=pl.str("select", d.select, choices=DOCK_SELECT),
+            velocity_fraction=pl.float("velocity_fraction", d.velocity_fraction, above=0.0,
+                                       maxval=1.0),
+            accel_fraction=pl.float("accel_fraction", d.accel_fraction, above=0.0, maxval=1.0),
+            jerk_fraction=pl.float("jerk_fraction", d.jerk_fraction, above=0.0, maxval=1.0),
         )
         pl.finish()
         return out

@@ -43,9 +43,11 @@ def average_optimal_index(F: np.ndarray, weights: Sequence[float] = DEFAULT_WEIG
     return int(np.argmin(normalised_scores(F, weights)))
 
 
-SELECT_RULES = ("average", "fastest", "smoothest", "easiest")
-"""Named rules of ``select``: the average optimum (eq. 31) or the single-objective optimum of
-T_total (fastest), jerk_max (smoothest) or n_act (easiest); ``index:K`` names a row."""
+SELECT_RULES = ("margins", "average", "fastest", "smoothest", "easiest")
+"""Named rules of ``select``: the fastest shape timed to the margins of every limit (margins,
+``host/planning/pace.py``: it needs the limits, so it is not a score over objectives), the
+average optimum (eq. 31) or the single-objective optimum of T_total (fastest), jerk_max
+(smoothest) or n_act (easiest); ``index:K`` names a row."""
 
 _OBJECTIVE_OF_RULE = {"fastest": 0, "smoothest": 1, "easiest": 2}
 
@@ -77,4 +79,7 @@ def rule_scores(F: np.ndarray, rule: str, weights: Sequence[float] = DEFAULT_WEI
     try:
         return np.asarray(F, dtype=float)[:, _OBJECTIVE_OF_RULE[rule]]
     except KeyError:
+        if rule == "margins":
+            raise ValueError("the margins rule times shapes against the limits: "
+                             "host/planning/pace.py, not a score of the objectives") from None
         raise ValueError(f"unknown selection rule {rule!r}") from None

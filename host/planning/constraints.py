@@ -207,6 +207,7 @@ def fit_to_limits(
     allow_faster: bool = False,
     period_s: float = MAX_VERIFY_PERIOD_S,
     margin: float = DEFAULT_MARGIN,
+    fractions: tuple[float, float, float] = (1.0, 1.0, 1.0),
 ) -> tuple[Trajectory, Verification, float]:
     """Time-scale a trajectory so that it holds every limit on the fine grid, and prove it.
 
@@ -220,6 +221,8 @@ def fit_to_limits(
         allow_faster: also speed it up if it has slack (k < 1).
         period_s: verification grid spacing (<= 1 ms).
         margin: relative head-room left on the derivative limits (default 1e-5).
+        fractions: the share of the velocity, acceleration and jerk limits to fit to, each in
+            (0, 1] (default: the whole limit); the selection margins of ``host/planning/pace.py``.
 
     Returns:
         (scaled trajectory, its verification, the total factor k applied).
@@ -230,18 +233,24 @@ def fit_to_limits(
     """
     if not 0.0 <= margin < 0.1:
         raise InputError(f"margin must be in [0, 0.1), got {margin}")
+    share = np.concatenate([[1.0], np.asarray(fractions, dtype=float)])
+    if share.shape != (4,) or not np.all((share > 0.0) & (share <= 1.0)):
+        raise InputError(f"limit fractions must be three numbers in (0, 1], got {fractions}")
     check = verify(traj, period_s)
     if check.checks[0].ratio > 1.0:
         check.raise_if_violated()
-    k = float(time_scale_factor(check.ratios * (1.0 + margin), allow_faster=allow_faster))
-    if k == 1.0 and np.all(check.ratios[1:] * (1.0 + margin) <= 1.0):
+
+    def within(c: Verification) -> bool:
+        return c.ok and bool(np.all(c.ratios[1:] / share[1:] * (1.0 + margin) <= 1.0))
+    k = float(time_scale_factor(check.ratios / share * (1.0 + margin), allow_faster=allow_faster))
+    if k == 1.0 and within(check):
         return traj, check, 1.0
     k_total = 1.0
     for _ in range(8):
         traj = scaled(traj, k)
         k_total *= k
         check = verify(traj, period_s)
-        if check.ok and np.all(check.ratios[1:] * (1.0 + margin) <= 1.0):
+        if within(check):
             return traj, check, k_total
-        k = float(time_scale_factor(check.ratios * (1.0 + margin))) * (1.0 + 1e-9)
+        k = float(time_scale_factor(check.ratios / share * (1.0 + margin))) * (1.0 + 1e-9)
     raise PlanningError(f"time scaling did not converge; last check: {check.checks}")

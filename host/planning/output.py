@@ -57,6 +57,18 @@ def _objectives(point: VerifiedPoint) -> dict[str, float]:
     return {"T_total_s": point.T_total_s, "jerk_max": point.jerk_max, "n_act": point.n_act}
 
 
+def _margins_keys(result: PlanResult) -> dict[str, Any]:
+    """plan.json's keys of the margins rule (none for the other rules)."""
+    if result.margins is None:
+        return {}
+    ratios = result.selected.verification.ratios
+    return {"margins": result.margins.to_json(), "rule": result.margins.describe(),
+            "margins_source_index": result.margins_source_index,
+            "margins_time_scale": result.selected.time_scale,
+            "peak_fraction_of_limits": {"velocity": float(ratios[1]), "accel": float(ratios[2]),
+                                        "jerk": float(ratios[3])}}
+
+
 def plan_document(result: PlanResult, period_s: float, n_rows: int) -> dict[str, Any]:
     """The content of plan.json (dicts and lists only; every physical key carries its unit)."""
     sel = result.selected
@@ -91,6 +103,7 @@ def plan_document(result: PlanResult, period_s: float, n_rows: int) -> dict[str,
         "pareto_file": PARETO_CSV_FILE,
         "selected_index": result.selected_index,
         "select": result.select,
+        **_margins_keys(result),
         "archive_size": result.archive_size,
         "selection_weights": list(result.weights),
         "algorithm": result.algorithm,

@@ -30,25 +30,24 @@ from dockctl.host.optimise import (
 )
 from dockctl.host.optimise.base import ProgressFn
 from dockctl.host.optimise.selection import parse_select
-from dockctl.host.planning.bound import TimeBound, time_optimal_bound, time_optimal_profile
-from dockctl.host.planning.constraints import time_scale_factor
+from dockctl.host.planning.bound import TimeBound, time_optimal_bound
 from dockctl.host.planning.mechanism import Mechanism
+from dockctl.host.planning.pace import Margins, margins_point
 from dockctl.host.planning.pose import Pose
 from dockctl.host.planning.problem import Evaluator, PlannerOptions, TrajectoryProblem
-from dockctl.host.planning.trajectory import SHAPE_MIN, Trajectory, scale_time
+from dockctl.host.planning.seeding import (
+    SEED_FRACTION,
+    profile_shapes,
+    refined_seed,
+    seed_population,
+)
+from dockctl.host.planning.trajectory import Trajectory
 from dockctl.host.planning.verified import LazyVerifier, VerifiedPoint, verify_point
 
 __all__ = ["PlanResult", "VerifiedPoint", "plan", "profile_shapes", "seed_population",
            "verify_point"]
 
 logger = logging.getLogger(__name__)
-
-
-SEED_FRACTION = 0.5
-"""Share of the initial population seeded with time-scaled feasible shapes (every algorithm)."""
-
-PROFILE_OVERSAMPLE = 8
-"""Profile-fitted candidates drawn per profile seed kept (the fastest are kept)."""
 
 
 @dataclass(frozen=True)
@@ -77,6 +76,10 @@ class PlanResult:
         verified: every row verified on the 1 ms grid so far, by row (``verified.py``).
         extremes: rule name -> row of the verified single-objective optimum (``fastest``
             always; ``smoothest`` and ``easiest`` with ``plan(verify_extremes=True)``).
+        margins: with ``select="margins"``, the margins the selected point was timed to (the
+            selected point is then the last row: row ``margins_source_index``'s shape timed to
+            the margins, ``host/planning/pace.py``); None otherwise.
+        margins_source_index: that source row (-1 without margins).
     """
 
     start_pose: Pose
@@ -104,6 +107,8 @@ class PlanResult:
     min_time_index: int = 0
     verified: Mapping[int, VerifiedPoint] = field(default_factory=dict)
     extremes: Mapping[str, int] = field(default_factory=dict)
+    margins: Margins | None = None
+    margins_source_index: int = -1
 
     @property
     def pareto_objectives(self) -> np.ndarray:
@@ -138,99 +143,6 @@ class PlanResult:
         return self.selected.trajectory
 
 
-def profile_shapes(evaluator: Evaluator, bound: TimeBound, n: int, rng: np.random.Generator
-                   ) -> np.ndarray:
-    """Straight-line shapes whose progress along the line is a least-squares fit of the slowest
-    joint's time-optimal profile, on jittered knot spans (decision vectors, time not yet scaled;
-    the first one on uniform spans).
-    """
-    from scipy.interpolate import BSpline
-
-    layout = evaluator.layout
-    j = bound.slowest_joint
-    distance = float(evaluator.goal_joints[j] - evaluator.start_joints[j])
-    limits = evaluator.limits[:, j]
-    if abs(distance) < 1e-9:
-        return np.empty((0, layout.n_var))
-    t, frac = time_optimal_profile(distance, limits[1], limits[2], limits[3])
-    T = float(t[-1])
-    X = np.empty((n, layout.n_var))
-    for i in range(n):
-        dt = np.full(layout.n_spans, T / layout.n_spans)
-        if i:
-            dt *= rng.uniform(0.6, 1.4, layout.n_spans)
-            dt *= T / dt.sum()
-        knots = np.concatenate([np.zeros(6), np.cumsum(dt)[:-1], np.full(6, T)])
-        basis = BSpline.design_matrix(np.clip(t, 0.0, T * (1 - 1e-12)), knots, 5).toarray()
-        fixed = basis[:, -3:].sum(axis=1)  # the three goal points at fraction 1
-        free = basis[:, 3:-3]
-        c, *_ = np.linalg.lstsq(free, frac - fixed, rcond=None)
-        c = np.clip(np.maximum.accumulate(np.clip(c, 1e-4, 1.0 - 1e-4)), 1e-4, 1.0 - 1e-4)
-        inc = np.diff(np.concatenate([[0.0], c, [1.0]]))
-        inc = np.maximum(inc, 1e-9)
-        inc = np.maximum(inc / inc.max(), SHAPE_MIN)
-        X[i, layout.shape_slice] = np.repeat(inc, 6)
-        X[i, layout.time_slice] = dt
-    return X
-
-
-def seed_population(evaluator: Evaluator, n: int, rng: np.random.Generator,
-                    bound: TimeBound | None = None) -> tuple[np.ndarray, int]:
-    """Time-scaled feasible shapes for the initial population (given to every algorithm alike).
-
-    Each shape is stretched or shrunk in time so that its binding v/a/jerk limit is exactly
-    active (``time_scale_factor``); every second random shape is then stretched further by a
-    log-uniform factor up to t_max, so the seeds cover the front from fast to smooth.
-
-    Shapes: a quarter (with ``bound``) are straight lines in pose space whose progress is a
-    least-squares fit of the slowest joint's time-optimal profile (``profile_shapes``: the
-    fastest after time scaling of ``PROFILE_OVERSAMPLE`` times as many candidates; never
-    stretched: they seed the fast end), the rest half "straight" (the same increments for all
-    six pose coordinates) and half fully random. Shapes that break a stroke are dropped. Costs
-    one evaluation per candidate.
-
-    Returns:
-        ``(X, n_evaluated)``: (m, n_var) decision vectors, m <= n, feasible on the evaluator's
-        grid, and the number of evaluations spent.
-    """
-    if n <= 0:
-        return np.empty((0, evaluator.n_var)), 0
-    layout = evaluator.layout
-    t_max = evaluator.options.t_max_s
-    X = np.empty((n, layout.n_var))
-    shape = rng.uniform(SHAPE_MIN, 1.0, (n, layout.n_spans, 6))
-    straight = np.arange(n) < n // 2
-    shape[straight] = shape[straight][:, :, :1]
-    X[:, layout.shape_slice] = shape.reshape(n, -1)
-    X[:, layout.time_slice] = rng.uniform(0.2, 1.0, (n, layout.n_spans))
-    profile = np.zeros(n, dtype=bool)
-    n_evaluated = n
-    n_profile = n // 4 if bound is not None else 0
-    P = X[:0]
-    if n_profile:
-        P = profile_shapes(evaluator, bound, n_profile * PROFILE_OVERSAMPLE, rng)
-    if len(P):
-        full = evaluator.evaluate_full(P)
-        n_evaluated += len(P)
-        k = time_scale_factor(full.ratios, allow_faster=True)
-        fastest = np.argsort(P[:, layout.time_slice].sum(axis=1) * k, kind="stable")
-        P = P[fastest[: min(n_profile, int(np.isfinite(k).sum()))]]
-        X[n - len(P):] = P
-        profile[n - len(P):] = True
-    full = evaluator.evaluate_full(X)
-    k = time_scale_factor(full.ratios, allow_faster=True) * (1.0 + 1e-6)
-    ok = np.isfinite(k)
-    X, k, profile = X[ok], k[ok], profile[ok]
-    total = X[:, layout.time_slice].sum(axis=1) * k
-    stretch = np.ones(X.shape[0])
-    spread = (np.arange(X.shape[0]) % 2 == 1) & ~profile
-    room = np.log(np.maximum(t_max * (1.0 - 1e-9) / np.maximum(total, 1e-9), 1.0))
-    stretch[spread] = np.exp(rng.random(int(spread.sum())) * room[spread])
-    X = scale_time(layout, X, k * stretch)
-    keep = X[:, layout.time_slice].sum(axis=1) <= t_max
-    return X[keep], n_evaluated
-
-
 def _settle_all(lazy: LazyVerifier, rule: str | int, names: Sequence[str],
                 weights: Sequence[float]) -> tuple[tuple[int, VerifiedPoint], dict[str, int]]:
     """Settle ``rule`` and every rule in ``names`` until one pass verifies nothing new, so that
@@ -259,6 +171,7 @@ def plan(
     archive_size: int = DEFAULT_ARCHIVE_SIZE,
     select: str = "average",
     verify_extremes: bool = False,
+    margins: Margins | None = None,
 ) -> PlanResult:
     """Plan a docking move.
 
@@ -273,9 +186,12 @@ def plan(
         seeding: seed half of the initial population with time-scaled feasible shapes.
         progress: ``progress(t, iterations, n_eval)`` after every iteration.
         archive_size: bound of the Pareto archive (0: unbounded).
-        select: which Pareto point becomes ``selected``: ``average`` (eq. 31), ``fastest``,
+        select: which Pareto point becomes ``selected``: ``margins`` (the fastest shape timed
+            to ``margins``, appended as the last row), ``average`` (eq. 31), ``fastest``,
             ``smoothest``, ``easiest`` or ``index:K`` (row K of the archive).
         verify_extremes: also verify the smoothest and easiest points (``extremes``).
+        margins: the margins of ``select="margins"`` (default ``Margins()``: 100 % of the
+            velocity, 90 % of the acceleration, 80 % of the jerk limit).
 
     Raises:
         ReachError: the start or goal pose is outside a stroke (one line naming the joint).
@@ -295,17 +211,29 @@ def plan(
                             f"of {population}; raise --iterations or --population")
     lazy = LazyVerifier(evaluator, result.X, result.F)
     names = ("fastest", "smoothest", "easiest") if verify_extremes else ("fastest",)
-    (index, selected), extremes = _settle_all(lazy, rule, names, weights)
+    paced = rule == "margins"
+    (index, selected), extremes = _settle_all(lazy, "fastest" if paced else rule, names,
+                                              weights)
     fastest = extremes["fastest"]
+    X, F, source = result.X, result.F, -1
+    if paced:
+        margins = margins or Margins()
+        source, selected = margins_point(lazy, margins)
+        index = len(F)
+        X, F = np.vstack([X, selected.x[None]]), np.vstack([F, [selected.objectives]])
+        lazy.points[index] = selected
+    else:
+        margins = None
     return PlanResult(
         start_pose=start_pose, goal_pose=goal_pose, mechanism=mechanism,
         algorithm=result.algorithm, seed=seed, population=population, iterations=iterations,
         options=evaluator.options, weights=weights, start_joints=evaluator.start_joints.copy(),
         goal_joints=evaluator.goal_joints.copy(), selected=selected, selected_index=index,
-        min_time=lazy.points[fastest], pareto_X=result.X, pareto_F=result.F, bound=bound,
+        min_time=lazy.points[fastest], pareto_X=X, pareto_F=F, bound=bound,
         n_eval=result.n_eval + seed_evals, optimise_wall_s=result.wall_s, seeding=seeding,
         select=select, archive_size=archive_size, min_time_index=fastest,
-        verified=dict(lazy.points), extremes=extremes,
+        verified=dict(lazy.points), extremes=extremes, margins=margins,
+        margins_source_index=source,
     )
 
 
@@ -315,7 +243,11 @@ def _seeds(evaluator: Evaluator, bound, population: int, seed: int,
     if not seeding:
         return np.empty((0, evaluator.n_var)), 0
     seed_rng = np.random.default_rng([seed, 1])
-    return seed_population(evaluator, int(population * SEED_FRACTION), seed_rng, bound)
+    X, n_evaluated = seed_population(evaluator, int(population * SEED_FRACTION), seed_rng, bound)
+    refined, n_refine = refined_seed(evaluator, bound)
+    if refined is None:
+        return X, n_evaluated + n_refine
+    return np.vstack([refined[None], X]), n_evaluated + n_refine
 
 
 def _rule_and_algorithm(select: str, algorithm: str, population: int, iterations: int,

@@ -56,15 +56,24 @@ class VerifiedPoint:
         return (self.T_total_s, self.jerk_max, self.n_act)
 
 
-def verify_point(evaluator: Evaluator, x: np.ndarray) -> VerifiedPoint | None:
+def verify_point(evaluator: Evaluator, x: np.ndarray, allow_faster: bool = False,
+                 fractions: tuple[float, float, float] = (1.0, 1.0, 1.0)
+                 ) -> VerifiedPoint | None:
     """Verify one decision vector on the <= 1 ms grid, stretching time minimally if needed
-    (``constraints.fit_to_limits``: k from the fine-grid ratios, re-verified, 1e-6 head-room).
+    (``constraints.fit_to_limits``: k from the fine-grid ratios, re-verified, 1e-5 head-room).
+
+    Args:
+        evaluator: the plan's evaluator.
+        x: the decision vector.
+        allow_faster: also shrink time where the shape has slack (the tightest timing).
+        fractions: the share of the velocity, acceleration and jerk limits to time it to.
 
     Returns:
         The verified point, or None if a stroke is broken or t_max would be exceeded.
     """
     try:
-        traj, check, k_total = fit_to_limits(evaluator.decode(x))
+        traj, check, k_total = fit_to_limits(evaluator.decode(x), allow_faster=allow_faster,
+                                             fractions=fractions)
     except (ReachError, PlanningError) as err:
         logger.info("point refused by the fine-grid check: %s", err)
         return None

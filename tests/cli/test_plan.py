@@ -116,7 +116,7 @@ def test_json_summary_and_start_goal(tmp_path: Path, capsys) -> None:
     out = tmp_path / "sg"
     code = main(["plan", "--start", "500.19,158.33,1220,1.5,1.15,2.3",
                  "--goal", "455.40,128.25,1210,0.31,2.0,7.9", "--out", str(out), "--json",
-                 "--algorithm", "nsga2", "--weights", "1,0,0", *SMALL])
+                 "--algorithm", "nsga2", "--weights", "1,0,0", "--select", "average", *SMALL])
     assert code == 0
     info = json.loads(capsys.readouterr().out)
     assert info["algorithm"] == "nsga2" and info["t_max_s"] == 80.0

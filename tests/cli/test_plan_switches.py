@@ -38,7 +38,7 @@ def average(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("sw") / "avg"
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(dockctl.host.cli, "entry_points", lambda group: [])
-        _plan(out)
+        _plan(out, "--select", "average")
     return out
 
 
@@ -98,7 +98,7 @@ def test_seeding_none_changes_the_front(tmp_path: Path, average: Path) -> None:
 
 
 def test_archive_size_recorded(tmp_path: Path) -> None:
-    doc = _plan(tmp_path / "a5", "--archive-size", "5")
+    doc = _plan(tmp_path / "a5", "--archive-size", "5", "--select", "average")
     assert doc["archive_size"] == 5 and len(doc["pareto"]) <= 5
-    doc0 = _plan(tmp_path / "a0", "--archive-size", "0")
+    doc0 = _plan(tmp_path / "a0", "--archive-size", "0", "--select", "average")
     assert doc0["archive_size"] == 0 and len(doc0["pareto"]) >= len(doc["pareto"])

@@ -11,6 +11,7 @@ from dockctl.host.errors import InputError, ReachError
 from dockctl.host.planning import Evaluator, PlannerOptions, load_mechanism, load_scenario, scale_time
 from dockctl.host.planning.bound import time_optimal_bound
 from dockctl.host.planning.plan import plan, seed_population, verify_point
+from dockctl.host.planning.seeding import refined_seed
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -53,7 +54,9 @@ def test_plan_small_budget(demo) -> None:
     assert r.selected.verification.ok and r.min_time.verification.ok
     assert r.min_time.T_total_s <= r.selected.T_total_s
     assert r.ratio >= 1.0 and r.t_max_s == 450.0
-    assert r.n_eval == 12 * 4 + 6 + 1 * 8
+    # the initial population, 6 seeds, 8 profile-fit candidates and the refined seed's own
+    refine = refined_seed(Evaluator(mech, sc.start_pose, sc.goal_pose), r.bound)[1]
+    assert r.n_eval == 12 * 4 + 6 + 1 * 8 + refine
     assert r.selected.jerk_max <= 9.0
 
 
