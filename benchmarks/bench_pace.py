@@ -20,8 +20,9 @@ finite differences of those setpoints (with the drives holding before and after,
 
 Moves: from the zero pose of the default platform (``configs/mechanism.yaml``) unless named
 otherwise: a few mm, the move of ``dockctl dock --goal 506,159,1227,0.4,0.3,3.0``, the demo
-scenario, the largest the strokes allow, and the paper scenario and the Table 5 experiments on
-``configs/mechanism-paper-model.yaml``. The load (``os.getloadavg``) is printed before and after.
+scenario, the largest the strokes allow (190 mm of feed, and every linear joint near both ends
+of its stroke), the paper scenario on ``configs/mechanism-paper-model.yaml`` and the Table 5
+experiments on ``configs/studies/mechanism-paper-model-at-target.yaml``. The load (``os.getloadavg``) is printed before and after.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from dockctl.host.planning.problem import PlannerOptions  # noqa: E402
 ZERO = (478.0, 143.0, 1215.0, 0.0, 0.0, 0.0)
 DEFAULT_MECH = ROOT / "configs" / "mechanism.yaml"
 PAPER_MECH = ROOT / "configs" / "mechanism-paper-model.yaml"
+TARGET_MECH = ROOT / "configs" / "studies" / "mechanism-paper-model-at-target.yaml"
 
 
 def _offset(d: tuple[float, ...]) -> tuple[float, ...]:
@@ -67,7 +69,7 @@ MOVES = {
     "table5-1": None, "table5-2": None, "table5-3": None, "table5-4": None, "table5-5": None,
 }
 SCENARIO_MOVES = {"demo": ("demo.yaml", DEFAULT_MECH), "paper": ("paper.yaml", PAPER_MECH),
-                  **{f"table5-{i}": (f"table5-{i}.yaml", PAPER_MECH) for i in range(1, 6)}}
+                  **{f"table5-{i}": (f"table5-{i}.yaml", TARGET_MECH) for i in range(1, 6)}}
 
 
 def move(name: str):

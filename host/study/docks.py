@@ -13,7 +13,9 @@ Format (inside a study file; paths relative to it)::
       iterations: 20
       seed: 0                                           # repeat r plans with seed + r
       t_max_s: 100
-      select: average                                   # average or fastest
+      select: [margins, average]                        # one rule or a list: every experiment
+                                                        # docked with each (margins, average,
+                                                        # fastest)
 
 An experiment that a mechanism cannot reach is not an error here: its repeats are recorded as
 ``refused``, naming the joint (``reachability``), and the others run.
@@ -30,7 +32,7 @@ from dockctl.host.errors import ReachError
 from dockctl.host.configuration.yaml_files import Section
 
 DOCK_ALGORITHMS = ("lcssa", "ssa", "nsga2")
-DOCK_SELECT = ("average", "fastest")
+DOCK_SELECT = ("margins", "average", "fastest")
 MAX_REPEATS = 1000
 MAX_DOCK_POPULATION = 5000
 MAX_DOCK_ITERATIONS = 20000
@@ -97,11 +99,11 @@ class DockGrid:
     iterations: int
     seed: int
     t_max_s: float
-    select: str
+    select: tuple[str, ...]
 
     def cells(self, population: int | None = None, iterations: int | None = None
               ) -> list[DockCell]:
-        """Every dock task, in a fixed order (experiment, mechanism, repeat); ``population``
+        """Every dock task, in a fixed order (experiment, mechanism, rule, repeat); ``population``
         and ``iterations`` override the section's (``--population``, ``--iterations``)."""
         return [DockCell(scenario=str(sc), mechanism=str(mech) if mech else "",
                          drive_config=str(self.drive_config) if self.drive_config else "",
@@ -109,9 +111,9 @@ class DockGrid:
                          repeat=r, algorithm=self.algorithm,
                          population=population or self.population,
                          iterations=iterations or self.iterations, seed=self.seed + r,
-                         t_max_s=self.t_max_s, select=self.select)
+                         t_max_s=self.t_max_s, select=rule)
                 for sc in self.experiments for mech in self.mechanisms
-                for r in range(self.repeats)]
+                for rule in self.select for r in range(self.repeats)]
 
 
 def _file(sec: Section, key: str, base: Path, value: object) -> Path:
@@ -156,10 +158,23 @@ def parse_docks(sec: Section, base: Path) -> DockGrid:
     if seed + repeats - 1 > 2**32 - 1:
         raise sec.error("seed", f"seed + repeats - 1 must be <= {2**32 - 1}")
     t_max_s = sec.float("t_max_s", 100.0, above=0.0, maxval=3600.0)
-    select = sec.str("select", "average", choices=DOCK_SELECT)
+    select = _rules(sec)
     sec.finish()
     return DockGrid(experiments, mechanisms, drive, machine, repeats, algorithm, population,
                     iterations, seed, t_max_s, select)
+
+
+def _rules(sec: Section) -> tuple[str, ...]:
+    """``select``: one rule or a non-empty list of distinct rules (default margins)."""
+    if not sec.has("select"):
+        return ("margins",)
+    value = sec.raw("select")
+    rules = value if isinstance(value, list) else [value]
+    if not rules or len(set(map(str, rules))) != len(rules) or not all(
+            isinstance(r, str) and r in DOCK_SELECT for r in rules):
+        raise sec.error("select", f"expected one of {', '.join(DOCK_SELECT)} or a list of "
+                        f"distinct ones, got {value!r}")
+    return tuple(rules)
 
 
 def reachability(cell: DockCell) -> str | None:

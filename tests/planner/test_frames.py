@@ -61,6 +61,7 @@ TABLE5 = {
     "mechanism.yaml": {1: "J6", 2: "J6", 3: "J6", 4: "J6", 5: "J6"},
     "mechanism-paper-model.yaml": {1: "J7", 2: None, 3: None, 4: None, 5: "J7"},
     "studies/mechanism-table4-paper-frame.yaml": {1: "J7", 2: "J3", 3: "J6", 4: "J7", 5: "J7"},
+    "studies/mechanism-paper-model-at-target.yaml": {1: None, 2: None, 3: None, 4: None, 5: None},
 }
 
 

@@ -142,7 +142,9 @@ def test_cluster_without_realtime_workers_refused_before_any_task(tmp_path: Path
 
 def test_docks_only_study_and_bad_docks_sections(tmp_path: Path) -> None:
     study = load_study(CONFIGS / "studies" / "table5.yaml")
-    assert study.cells() == [] and len(study.dock_cells()) == 25
+    # every experiment docked with the default rule and with the paper's average rule
+    assert study.cells() == [] and len(study.dock_cells()) == 2 * 25
+    assert {c.select for c in study.dock_cells()} == {"margins", "average"}
     reach = {Path(c.scenario).stem for c in study.dock_cells()}
     assert reach == {f"table5-{n}" for n in range(1, 6)}
     bad = tmp_path / "bad.yaml"
@@ -151,7 +153,7 @@ def test_docks_only_study_and_bad_docks_sections(tmp_path: Path) -> None:
             ("{experiments: [], repeats: 1}", "empty list: no dock experiments"),
             (f"{{experiments: [{exp}], repeats: 0}}", "below the minimum"),
             (f"{{experiments: [{exp}], repeats: 1, select: smoothest}}",
-             "not one of average, fastest"),
+             "expected one of margins, average, fastest"),
             (f"{{experiments: [{exp}], repeats: 1, machine: nowhere.yaml}}", "not found")):
         bad.write_text(f"docks: {docks}\n")
         with pytest.raises(ConfigError, match=message):
