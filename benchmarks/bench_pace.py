@@ -18,6 +18,9 @@ finite differences of those setpoints (with the drives holding before and after,
 - the fastest verified Pareto point (full limits) as a ratio to the bound, worst over the seeds,
 - the peak fractions of the sampled setpoints (worst over the seeds) and the plan's wall time.
 
+``--recordings FILE.mcap ...`` instead reads real docks' recorded ``/joints/setpoint`` (each
+streamed segment: approach, dock) and prints the same peak shares.
+
 Moves: from the zero pose of the default platform (``configs/mechanism.yaml``) unless named
 otherwise: a few mm, the move of ``dockctl dock --goal 506,159,1227,0.4,0.3,3.0``, the demo
 scenario, the largest the strokes allow (190 mm of feed, and every linear joint near both ends
@@ -131,12 +134,52 @@ def plan_bound(start: Pose, goal: Pose, mech) -> tuple[float, str]:
     return b.T_bound_s, JOINT_NAMES[b.slowest_joint]
 
 
+def recording_peaks(path: str, mech_path: str) -> None:
+    """Peak shares of the limits in a dock recording's ``/joints/setpoint``, per streamed
+    segment (the trajectory clock restarts at each: approach, dock)."""
+    from dockctl.host.recording.reader import read_recording
+
+    rec = read_recording(path)
+    sp = rec.setpoints
+    limits = load_mechanism(mech_path).limits_array()
+    starts = [0, *(np.flatnonzero(np.diff(sp.motion_time_s) < 0) + 1), len(sp)]
+    for a, b in zip(starts[:-1], starts[1:], strict=True):
+        q, t = sp.positions[a:b], sp.motion_time_s[a:b]
+        if b - a < 4:
+            continue
+        period = float(np.median(np.diff(t)))
+        # the executor writes the drives' own position over the first setpoint (within the
+        # encoder quantisation): the dock segment's is compared with the recorded plan's start
+        # and replaced by it for the differences (the step is reported apart)
+        step = float("nan")
+        plan_start = (rec.plan or {}).get("start_joints")
+        if b == len(sp) and isinstance(plan_start, dict):
+            start = np.array(list(plan_start.values()), dtype=float)
+            step = float(np.max(np.abs(q[0] - start)))
+            q = np.vstack([start[None], q[1:]])
+        q = np.vstack([np.repeat(q[:1], 4, axis=0), q, np.repeat(q[-1:], 4, axis=0)])
+        peaks = {name: float(np.max(np.abs(np.diff(q, k, axis=0) / period**k).max(axis=0)
+                                    / limits[k]))
+                 for k, name in ((1, "velocity"), (2, "accel"), (3, "jerk"))}
+        print(f"{Path(path).name}: segment of {t[-1] - t[0]:.2f} s ({b - a} setpoints at "
+              f"{period * 1e3:.0f} ms): peak share of the limits |v| {peaks['velocity']:.3f} "
+              f"|a| {peaks['accel']:.3f} |jerk| {peaks['jerk']:.3f}; first setpoint (the drives' "
+              f"position) vs the plan's start: {step * 1e3:.1f} µm")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0,1,2,3,4,5,6,7,8,9")
     ap.add_argument("--moves", default=",".join(MOVES))
     ap.add_argument("--json-out")
+    ap.add_argument("--recordings", nargs="+", metavar="MCAP", help="only: the peak shares of "
+                    "the limits in these dock recordings' /joints/setpoint")
+    ap.add_argument("--mechanism", default=str(DEFAULT_MECH), help="their mechanism file")
     args = ap.parse_args(argv)
+    if args.recordings:
+        for path in args.recordings:
+            recording_peaks(path, args.mechanism)
+        return 0
     seeds = [int(s) for s in args.seeds.split(",")]
     cfg = load_machine_config(ROOT / "configs" / "machine.yaml")
     margins = Margins(**cfg.planning.margins) if hasattr(cfg.planning, "margins") else Margins()
