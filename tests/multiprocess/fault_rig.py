@@ -69,11 +69,36 @@ def inject(port: int, node: int, fault: Injection, on: bool = True) -> bool:
                         fault.size)
 
 
-def clear_all(port: int) -> None:
-    """Every clearable 0x2020 fault off on every drive (a muted drive cannot hear it)."""
-    for node in range(1, 9):
+def clear_all(port: int, nodes=range(1, 9)) -> None:
+    """Every clearable 0x2020 fault off on ``nodes`` (a muted drive cannot hear it)."""
+    for node in nodes:
         for fault in (STALL, LIMIT_SWITCH, HEARTBEAT_PAUSED, RPDO_DROPPED, RPDO_DELAYED):
             inject(port, node, fault, on=False)
+
+
+def sdo_upload_i32(bus: can.BusABC, node: int, index: int, sub: int = 0,
+                   timeout_s: float = 1.0) -> tuple[int, float] | None:
+    """Expedited SDO upload of a 32-bit value on an open bus: (value, the answer's frame
+    timestamp), or None if the drive did not answer."""
+    cid, payload = SdoRequest(node, SdoRequestKind.UPLOAD, index, sub).encode()
+    bus.send(can.Message(arbitration_id=cid, data=payload, is_extended_id=False))
+    deadline = time.monotonic() + timeout_s
+    while (left := deadline - time.monotonic()) > 0:
+        msg = bus.recv(left)
+        d = bytes(msg.data) if msg is not None else b""
+        if (msg is not None and msg.arbitration_id == 0x580 + node and len(d) == 8
+                and d[0] & 0xF0 == 0x40 and d[1:4] == bytes([index & 0xFF, index >> 8, sub])):
+            return int.from_bytes(d[4:8], "little", signed=True), msg.timestamp
+    return None
+
+
+def start_hostile(port: int, mode: str, node: int, out: Path):
+    """``hostile.py`` in a process of its own (a second transmitter on the bus)."""
+    log = open(out / f"hostile-{mode}.out", "w")  # noqa: SIM115
+    return subprocess.Popen(
+        [sys.executable, str(HERE / "hostile.py"), "--port", str(port), "--mode", mode,
+         "--node", str(node)],
+        cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
 
 
 def start_flood(port: int, mode: str, rate_hz: float, seconds: float, out: Path):

@@ -104,6 +104,10 @@ def open_bus(port: int) -> can.BusABC:
 
 
 # ---- processes ---------------------------------------------------------------------------
+#: wall seconds of every ``dockctl`` process by its name (the rows' time budget, per step)
+STEP_TIMES: dict[str, float] = {}
+
+
 class Proc:
     """A subprocess with stdout/stderr in files; killed (process group) on ``close``.
 
@@ -219,6 +223,8 @@ class Proc:
         self._err.close()
         if self in Proc.live:
             Proc.live.remove(self)
+        end = self.ended_s if self.ended_s is not None else time.monotonic()
+        STEP_TIMES[self.name] = round(end - self.started_s, 2)
 
 
 def dockctl(argv: list[str], out_dir: Path, name: str) -> Proc:

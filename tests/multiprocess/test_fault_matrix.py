@@ -1,15 +1,19 @@
-"""The fault matrix (docs/reliability.md): each fault during homing, streaming and idle, across
-processes over udp_multicast (the virtual axes in process A, ``dockctl`` in B, the fault from
-the test process, a signal, or another program on the bus).
+"""The fault matrix (docs/reliability.md): each fault during homing, streaming, idle and a reset,
+on J1, the lifts J3/J7 and the rotary J4, across processes over udp_multicast (the virtual axes
+in process A, ``dockctl`` in B, the fault from the test process, a signal, or another program
+on the bus).
 
-Each row asserts the outcome of the command the fault hit (exit code, the reason it gives), and
-that afterwards ``status``, ``reset`` and a ``dock --home`` (homing and a short dock) work. The
-times are read from the dock's recording on frame timestamps (tests/multiprocess/fault_rig.py):
-fault → the host's e-stop frame, and fault → the position read that verified the last drive
-still. Rows with no host left to record (a killed host) time the drives' own stop from the
-frames this test hears. Every row's result is written to ``fault-matrix.jsonl`` in the module's
-directory, and with ``DOCKCTL_FAULT_TABLE=FILE`` appended to FILE as well (the table of
-docs/reliability.md is made from it).
+Each row (tests/multiprocess/fault_rows.py, where the expected exit codes and reasons are) asserts
+the outcome of the command the fault hit and that each lift moved less than 0.5 mm in the ~2 s
+after it (tests/multiprocess/fault_lifts.py); the rows of ``FULL_CHECK`` then require that
+``status``, ``reset`` and a ``dock --home`` work. The times are read from the command's recording
+on frame timestamps (tests/multiprocess/fault_rig.py). Every row's result is written to
+``fault-matrix.jsonl`` in the module's directory, and with ``DOCKCTL_FAULT_TABLE=FILE`` appended
+to FILE as well (tests/multiprocess/fault_table.py prints the table of docs/reliability.md).
+
+The rig (tests/multiprocess/fault_configs.py): the shipped drive configuration with power-up
+positions at the home switches, and the shipped machine configuration with faster homing moves
+for every command but the ``home`` a homing row's fault hits.
 
 Marked ``faults``: not in the default suite; ``.ci/run`` runs it as its own set
 (``pytest -m faults``). With ``DOCKCTL_FAULT_LOAD=1`` the whole matrix runs beside the load
@@ -22,7 +26,7 @@ from __future__ import annotations
 
 import json
 import os
-import signal
+import re
 import subprocess
 import sys
 import time
@@ -32,125 +36,89 @@ from pathlib import Path
 import numpy as np
 import pytest
 from dockctl.host.planning import load_mechanism
-from dockctl.host.transport.bus import LOCAL_GROUP
 from dockctl.host.recording import read_recording
-from fault_rig import (
-    ENCODER_GLITCH,
-    HEARTBEAT_PAUSED,
-    LIMIT_SWITCH,
-    MUTE,
-    RPDO_DELAYED,
-    RPDO_DROPPED,
-    STALL,
-    clear_all,
-    fault_times,
-    inject,
-    ms,
-    start_flood,
-)
+from dockctl.host.transport.bus import LOCAL_GROUP
+from fault_apply import INJECTED, POWER_CYCLE, apply, repair
+from fault_configs import write_rig_configs
+from fault_lifts import lift_motion
+from fault_rig import fault_times, ms
+from fault_rows import LIFT_HELD_MM, ROWS, Row
 from mp_rig import (
     LINEAR,
+    STEP_TIMES,
     STILL_MM,
     Listener,
     Proc,
+    VirtualAxes,
     bus_args,
     dockctl,
     estop_events,
     far_goal,
     goal_arg,
-    prepare,
+    open_bus,
     run_dockctl,
-    start_long_dock,
     wait_until_moving,
 )
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.faults]
 
-NODE = 1  # the faulted drive (J1)
-#: a small planner run for the short docks of a row (the fastest point is the ruckig-seeded one)
-PLAN = ["--select", "fastest", "--population", "10", "--iterations", "4"]
-FLOOD_HZ, FLOOD_S = 3000.0, 5.0
-DLC_HZ = 200.0
-
-
-@dataclass(frozen=True)
-class Row:
-    """One fault in one phase, and what must come of it."""
-
-    fault: str
-    phase: str  # homing | streaming | idle
-    rc: int  # exit code of the command the fault hit
-    reason: str  # in the first e-stop event (rc 3) or on stderr; "" for none
-    note: str = ""
+#: a small planner run for the docks of a row (the fastest point is the ruckig-seeded one)
+PLAN = ["--select", "fastest", "--population", "4", "--iterations", "1"]
+#: the long docks a streaming row's fault hits: ~6 s (x, y, z mm)
+LONG_REACH = (40.0, 12.0, 6.0)
+SHORT_REACH = (10.0, 4.0, 2.0)
+#: the roll (deg) of the docks of a J4 row, so that the rotary moves
+ROLL_DEG = 0.3
+#: (stderr line, delay s) after which a homing row's fault comes, by faulted joint: the pair's
+#: homing has begun (J4/J8 home last and briefly: their fault is there before they start)
+HOMING_AT = {0: ("homing J1, J5", 0.3), 1: ("homing J1, J5", 0.3), 3: ("homing J3, J7", 0.0),
+             7: ("homing J3, J7", 0.0), 4: ("homing J1, J5", 0.0)}
 
 
 @dataclass
 class Result:
     fault: str
     phase: str
+    joint: int = 0
     rc: int | None = None
     reason: str = ""
+    stopped: str = ""  # the host's last e-stop event (what it stopped and verified)
     detect_ms: float | None = None
     stopped_ms: float | None = None
+    lifts_mm: dict = field(default_factory=dict)  # "J3" -> mm moved after the stop
+    full_check: bool = False
     status_rc: int | None = None
     reset_rc: int | None = None
     next_rc: int | None = None
     load: float = 0.0
+    row_s: float = 0.0  # wall time of the whole row
+    passed: bool = False  # every expectation of the row met
     extra: dict = field(default_factory=dict)
-
-
-INJECTED = {"stall": STALL, "encoder glitch": ENCODER_GLITCH, "limit switch": LIMIT_SWITCH,
-            "heartbeat paused": HEARTBEAT_PAUSED, "RPDO dropped": RPDO_DROPPED,
-            "RPDO delayed 200 ms": RPDO_DELAYED, "drive muted": MUTE}
-
-ROWS = [
-    # ---- drive faults (SDO 0x2020 on J1) ------------------------------------------------------
-    Row("stall", "homing", 3, "J1: motor blocked"),
-    Row("stall", "streaming", 3, "J1: motor blocked"),
-    Row("stall", "idle", 3, "J1: motor blocked"),
-    Row("encoder glitch", "homing", 3, "J1: encoder glitch"),
-    Row("encoder glitch", "streaming", 3, "J1: encoder glitch"),
-    Row("encoder glitch", "idle", 3, ""),
-    Row("limit switch", "homing", 3, "J1: homing failed"),
-    Row("limit switch", "streaming", 3, "J1: positive limit switch"),
-    Row("limit switch", "idle", 3, "J1: limit switch"),
-    Row("heartbeat paused", "homing", 3, "J1: heartbeat lost"),
-    Row("heartbeat paused", "streaming", 3, "J1: heartbeat lost"),
-    Row("heartbeat paused", "idle", 4, "no heartbeat from J1"),
-    Row("RPDO dropped", "homing", 0, ""),
-    Row("RPDO dropped", "streaming", 3, "J1: setpoint underrun"),
-    Row("RPDO dropped", "idle", 3, "J1 holds 0 of the"),
-    Row("RPDO delayed 200 ms", "homing", 0, ""),
-    Row("RPDO delayed 200 ms", "streaming", 0, ""),
-    Row("RPDO delayed 200 ms", "idle", 0, ""),
-    Row("drive muted", "homing", 3, "J1: heartbeat lost"),
-    Row("drive muted", "streaming", 3, "J1: "),
-    Row("drive muted", "idle", 4, "no heartbeat from J1"),
-    # ---- processes ----------------------------------------------------------------------------
-    Row("drives killed", "homing", 3, ""),
-    Row("drives killed", "streaming", 3, ""),
-    Row("drives killed", "idle", 4, "no heartbeat from J1"),
-    Row("host stopped 0.5 s", "homing", 3, ""),
-    Row("host stopped 0.5 s", "streaming", 3, ""),
-    Row("host stopped 2 s", "homing", 3, ""),
-    Row("host stopped 2 s", "streaming", 3, ""),
-    Row("host killed", "homing", -9, ""),
-    Row("host killed", "streaming", -9, ""),
-    Row("second dock", "homing", 0, ""),
-    Row("second dock", "streaming", 0, ""),
-    # ---- other programs on the bus ------------------------------------------------------------
-    Row("flood 3000 frames/s", "homing", 0, ""),
-    Row("flood 3000 frames/s", "streaming", 0, ""),
-    Row("flood 3000 frames/s", "idle", 0, ""),
-    Row("wrong-DLC frames", "homing", 0, ""),
-    Row("wrong-DLC frames", "streaming", 0, ""),
-    Row("wrong-DLC frames", "idle", 0, ""),
-]
 
 
 @pytest.fixture(scope="module")
 def mech():
     return load_mechanism()
+
+
+@pytest.fixture(scope="module")
+def rig(module_dir):
+    return write_rig_configs(module_dir)
+
+
+@pytest.fixture(scope="module")
+def axes(module_dir, rig):
+    """One virtual-axes process (the rig's drives) for the rows that need no power cycle."""
+    va = VirtualAxes(module_dir, config=rig[0])
+    try:
+        yield va.ensure()
+    finally:
+        va.close()
+
+
+@pytest.fixture(scope="module")
+def machine(rig) -> list[str]:
+    return ["--machine", str(rig[1])]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -159,7 +127,6 @@ def design_load(axes, module_dir):
     if os.environ.get("DOCKCTL_FAULT_LOAD") != "1":
         yield
         return
-    axes.ensure()
     port = str(axes.port)
     status = [sys.executable, "-m", "dockctl.host", "status", *bus_args(axes.port)]
     progs = [[sys.executable, "-c", "while True: pass"]] * 3 + [
@@ -190,211 +157,268 @@ def table(module_dir):
             f.writelines(lines)
 
 
-# ---- applying a fault ------------------------------------------------------------------------
-class Applied:
-    """A fault applied; ``end()`` takes back what can be taken back (signals, floods)."""
+class Rig:
+    """What a row needs: the drives, the mechanism, the rig's machine file, the output dir."""
 
-    def __init__(self) -> None:
-        self.flood = None
-        self.second: Proc | None = None
-        self.killed_host = False
-        self.t_kill_s = 0.0  # time.monotonic() of the SIGKILL
+    def __init__(self, axes, mech, machine: list[str], out: Path) -> None:
+        self.axes, self.mech, self.machine, self.out = axes, mech, machine, out
 
-    def end(self) -> None:
-        if self.flood is not None:
-            self.flood.wait(FLOOD_S + 30)
+    def prepare(self, name: str) -> list[str]:
+        """Drives out of any e-stop (``reset`` unless fresh); ``--home`` if not homed."""
+        ax = self.axes
+        ax.ensure()
+        if ax.touched:
+            r = run_dockctl(["reset", *self.machine, *bus_args(ax.port)], self.out,
+                            f"{name}-prepare", 30)
+            assert r.rc == 0, f"reset before the row: {r.stderr}{r.diagnosis}"
+        ax.touched = True
+        return [] if ax.homed else ["--home"]
 
+    def dock(self, home: list[str], reach, name: str, roll: bool = False) -> Proc:
+        here = np.zeros(8) if home else _joints_or_zero(self.axes, home)
+        goal = far_goal(self.mech, here, reach)
+        if roll:  # the roll farther from here, so that J4/J8 move
+            goal[5] = -ROLL_DEG if here[3] > 0 else ROLL_DEG
+        return dockctl(["dock", *home, "--goal", goal_arg(goal), *PLAN, *self.machine,
+                        *bus_args(self.axes.port), "--record", str(self.out / f"{name}.mcap")],
+                       self.out, f"{name}-B")
 
-def apply(row: Row, axes, b: Proc | None, out: Path, name: str) -> Applied:
-    a = Applied()
-    fault = row.fault
-    if fault in INJECTED:
-        assert inject(axes.port, NODE, INJECTED[fault]), f"J1 did not acknowledge {fault}"
-    elif fault == "drives killed":
-        axes.proc.signal(signal.SIGKILL)
-    elif fault.startswith("host stopped"):
-        pause_s = float(fault.split()[2])
-        b.signal(signal.SIGSTOP)
-        time.sleep(pause_s)
-        b.signal(signal.SIGCONT)
-    elif fault == "host killed":
-        a.t_kill_s = b.signal(signal.SIGKILL)
-        a.killed_host = True
-    elif fault == "second dock":
-        a.second = dockctl(["dock", "--goal", "480,144,1216,0,0,0", *PLAN, *bus_args(axes.port),
-                            "--record", str(out / f"{name}-second.mcap")], out, f"{name}-C")
-    elif fault.startswith("flood"):
-        a.flood = start_flood(axes.port, "random", FLOOD_HZ, FLOOD_S, out)
-    elif fault == "wrong-DLC frames":
-        a.flood = start_flood(axes.port, "wrong-dlc", DLC_HZ, FLOOD_S, out)
-    else:
-        raise AssertionError(fault)
-    return a
-
-
-def _repair(row: Row, axes) -> None:
-    """The fault taken away: a 0x2020 fault switched off; a muted or killed drive set powered
-    again (a new virtual-axes process, un-homed)."""
-    if row.fault in ("drive muted", "drives killed"):
-        axes.close()
-        axes.proc = None
-        axes.ensure(keep_port=True)
-        return
-    if axes.proc.poll() is None:
-        clear_all(axes.port)
-
-
-# ---- the phases ------------------------------------------------------------------------------
-def _reason(rec, stderr: str) -> str:
-    trips = estop_events(rec) if rec is not None else []
-    if trips:
-        return trips[0].reason
-    lines = [ln for ln in stderr.strip().splitlines() if ln.startswith("dockctl")]
-    return lines[-1] if lines else ""
-
-
-def _read(path: Path):
-    return read_recording(path) if path.exists() else None
-
-
-def _fault_while(b: Proc, ready, row, axes, out: Path, name: str):
-    """Waits for ``ready(b)``, applies the fault to the running command ``b`` and waits for it
-    to end: (exit code, its stderr, the fault applied)."""
-    try:
-        ready(b)
-        a = apply(row, axes, b, out, name)
-        rc = b.wait(90)
-        a.end()
-        return rc, b.stderr, a
-    finally:
-        b.close()
-
-
-def _during_homing(row, axes, out, name, res: Result):
-    prepare(axes, out, name)
-    rec_path = out / f"{name}.mcap"
-    b = dockctl(["home", *bus_args(axes.port), "--record", str(rec_path)], out, f"{name}-B")
-
-    def homing_started(b: Proc) -> None:
-        b.wait_for_stderr("homing J1, J5", 60.0)
-        time.sleep(0.3)
-
-    rc, stderr, a = _fault_while(b, homing_started, row, axes, out, name)
-    return rc, stderr, rec_path, a
-
-
-def _during_streaming(row, axes, mech, out, name, res: Result):
-    b, rec_path, _goal = start_long_dock(axes, mech, out, name)
-    rc, stderr, a = _fault_while(b, lambda b: wait_until_moving(axes, b), row, axes, out, name)
-    return rc, stderr, rec_path, a
-
-
-def _at_idle(row, axes, mech, out, name, res: Result):
-    """Applied while no command runs; then ``status``, then a dock with the fault present."""
-    home = prepare(axes, out, name)
-    a = apply(row, axes, None, out, name)
-    st = run_dockctl(["status", *bus_args(axes.port), "--json"], out, f"{name}-idle-status", 30)
-    res.extra["status_with_fault_rc"] = st.rc
-    res.extra["status_with_fault"] = (st.stderr.strip().splitlines() or [""])[-1]
-    if row.fault == "drives killed":
-        res.extra["status_with_fault_ok"] = st.rc == 4
-    goal = far_goal(mech, _joints_or_zero(axes, home), (10.0, 4.0, 2.0))
-    rec_path = out / f"{name}.mcap"
-    r = run_dockctl(["dock", *home, "--goal", goal_arg(goal), *PLAN, *bus_args(axes.port),
-                     "--record", str(rec_path)], out, f"{name}-B", 120)
-    if r.rc == 0:
-        axes.homed = True
-    a.end()
-    return r.rc, r.stderr, rec_path, a
+    def second_dock(self, name: str):
+        return lambda: dockctl(
+            ["dock", "--goal", "480,144,1216,0,0,0", *PLAN, *self.machine,
+             *bus_args(self.axes.port), "--record", str(self.out / f"{name}-second.mcap")],
+            self.out, f"{name}-C")
 
 
 def _joints_or_zero(axes, home: list[str]) -> np.ndarray:
     """Where the joints stand (their TPDO1), or the zero pose if they are to be homed or a
-    drive sends no TPDO1 (muted, killed)."""
+    drive sends no TPDO1 (muted, killed, PRE-OPERATIONAL)."""
     if home or axes.proc.poll() is not None:
         return np.zeros(8)
     q = Listener(axes.port).collect(0.3).last_positions()
     return q if np.isfinite(q).all() else np.zeros(8)
 
 
-def _recover(row, axes, mech, out, name, res: Result) -> None:
-    """After the fault is taken away: status, reset, then home and a short dock."""
-    _repair(row, axes)
-    st = run_dockctl(["status", *bus_args(axes.port), "--json"], out, f"{name}-status", 30)
+# ---- the phases: each returns (exit code, the command's output, recording path, applied) -----
+def _fault_while(b: Proc, ready, row: Row, rig: Rig, name: str):
+    try:
+        ready(b)
+        a = apply(row, rig.axes, b, rig.second_dock(name))
+        rc = b.wait(90)
+        a.end()
+        return rc, b.stderr + b.stdout, a
+    finally:
+        b.close()
+
+
+def _during_homing(row: Row, rig: Rig, name: str, res: Result):
+    rig.prepare(name)
+    rec = rig.out / f"{name}.mcap"
+    # the shipped homing moves: the fault hits the product's own homing
+    b = dockctl(["home", *bus_args(rig.axes.port), "--record", str(rec)], rig.out, f"{name}-B")
+    text, delay_s = HOMING_AT[row.joint]
+
+    def homing_started(b: Proc) -> None:
+        b.wait_for_stderr(text, 60.0)
+        time.sleep(delay_s)
+
+    rc, out, a = _fault_while(b, homing_started, row, rig, name)
+    rig.axes.homed = rig.axes.homed or rc == 0
+    return rc, out, rec, a
+
+
+def _during_streaming(row: Row, rig: Rig, name: str, res: Result):
+    home = rig.prepare(name)
+    b = rig.dock(home, LONG_REACH, name, roll=row.joint == 4)
+    b.wait_for_stderr("docking:", 90.0)
+    rig.axes.homed = True
+    rc, out, a = _fault_while(b, lambda b: wait_until_moving(rig.axes, b), row, rig, name)
+    return rc, out, rig.out / f"{name}.mcap", a
+
+
+def _at_idle(row: Row, rig: Rig, name: str, res: Result):
+    """Applied while no command runs; then ``status``, then a dock with the fault present."""
+    home = rig.prepare(name)
+    a = apply(row, rig.axes, None, rig.second_dock(name))
+    st = run_dockctl(["status", *bus_args(rig.axes.port), "--json"], rig.out,
+                     f"{name}-idle-status", 30)
+    res.extra["status_with_fault_rc"] = st.rc
+    res.extra["status_with_fault"] = (st.stderr.strip().splitlines() or [""])[-1]
+    b = rig.dock(home, SHORT_REACH, name, roll=row.joint == 4)
+    try:
+        rc = b.wait(120)
+        out = b.stderr + b.stdout
+    finally:
+        b.close()
+    if rc == 0:
+        rig.axes.homed = True
+    a.end()
+    return rc, out, rig.out / f"{name}.mcap", a
+
+
+def _host_on_bus(port: int, b: Proc, timeout_s: float = 20.0) -> None:
+    """Block until the command ``b`` is on the bus (its first NMT, SDO request or heartbeat)."""
+    bus = open_bus(port)
+    try:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and b.poll() is None:
+            msg = bus.recv(0.05)
+            if msg is not None and (msg.arbitration_id in (0x000, 0x77F)
+                                    or 0x601 <= msg.arbitration_id <= 0x608):
+                return
+    finally:
+        bus.shutdown()
+
+
+def _during_reset(row: Row, rig: Rig, name: str, res: Result):
+    """The drives held after a motion command, e-stopped; the fault comes once ``reset`` is
+    on the bus."""
+    home = rig.prepare(name)
+    port = rig.axes.port
+    jog = run_dockctl(["jog", "z", "+0.2", *home, *rig.machine, *bus_args(port),
+                       "--record", str(rig.out / f"{name}-jog.mcap")], rig.out, f"{name}-jog", 90)
+    assert jog.rc == 0, f"jog before the reset row: {jog.stderr}"
+    rig.axes.homed = True
+    es = run_dockctl(["estop", *bus_args(port)], rig.out, f"{name}-estop", 30)
+    assert es.rc == 0, f"estop before the reset row: {es.stderr}"
+    b = dockctl(["reset", *rig.machine, *bus_args(port)], rig.out, f"{name}-B")
+    rc, out, a = _fault_while(b, lambda b: _host_on_bus(port, b), row, rig, name)
+    return rc, out, None, a
+
+
+PHASES = {"homing": _during_homing, "streaming": _during_streaming, "idle": _at_idle,
+          "reset": _during_reset}
+
+
+# ---- judging a row ---------------------------------------------------------------------------
+def _reason(rec, output: str) -> str:
+    trips = estop_events(rec) if rec is not None else []
+    if trips:
+        return trips[0].reason
+    lines = [ln for ln in output.strip().splitlines() if ln.strip() and " configs: " not in ln]
+    ours = [ln for ln in lines if ln.startswith("dockctl")]
+    return (ours or lines or [""])[-1]
+
+
+def _read(path: Path | None):
+    return read_recording(path) if path is not None and path.exists() else None
+
+
+def _recover(row: Row, rig: Rig, name: str, res: Result) -> None:
+    """After the fault is taken away: status, reset, then home and a short dock (the rows of
+    the full check); the others leave the next row to reset (and to home, if this one did not
+    end as planned)."""
+    ax = rig.axes
+    repair(row, ax)
+    if not row.full_check:
+        ax.homed = ax.homed and not _unhomes(row, res)
+        ax.touched = True
+        return
+    st = run_dockctl(["status", *bus_args(ax.port), "--json"], rig.out, f"{name}-status", 30)
     res.status_rc = st.rc
-    rs = run_dockctl(["reset", *bus_args(axes.port)], out, f"{name}-reset", 30)
+    rs = run_dockctl(["reset", *rig.machine, *bus_args(ax.port)], rig.out, f"{name}-reset", 30)
     res.reset_rc = rs.rc
-    goal = far_goal(mech, _joints_or_zero(axes, [] if rs.rc == 0 else ["--home"]),
+    goal = far_goal(rig.mech, _joints_or_zero(ax, [] if rs.rc == 0 else ["--home"]),
                     (6.0, 3.0, 2.0))
-    nd = run_dockctl(["dock", "--home", "--goal", goal_arg(goal), *PLAN, *bus_args(axes.port),
-                      "--record", str(out / f"{name}-next.mcap")], out, f"{name}-next", 150)
+    nd = run_dockctl(["dock", "--home", "--goal", goal_arg(goal), *PLAN, *rig.machine,
+                      *bus_args(ax.port), "--record", str(rig.out / f"{name}-next.mcap")],
+                     rig.out, f"{name}-next", 150)
     res.next_rc = nd.rc
     res.extra["next_stderr"] = (nd.stderr.strip().splitlines() or [""])[-1]
-    axes.homed = nd.rc == 0
-    axes.touched = nd.rc != 0  # a completed dock leaves the drives ready for the next row
+    ax.homed = nd.rc == 0
+    ax.touched = True
 
 
-def _times(row, rec, res: Result, killed_listener) -> None:
+def _unhomes(row: Row, res: Result) -> bool:
+    """The row leaves the drives to be homed again: a homing it cut short, a drive rebooted
+    or powered again, or a drive's feedback shifted against its motor."""
+    return ((row.phase == "homing" and res.rc != 0) or row.fault in POWER_CYCLE
+            or row.fault in ("encoder glitch", "NMT reset of the lift", "drive boot-up")
+            or row.fault.startswith("paired mismatch"))
+
+
+def _times(row: Row, rec, res: Result) -> None:
     if rec is None:
         return
-    t = fault_times(rec, NODE if row.fault in INJECTED else None)
+    t = fault_times(rec, row.joint if row.fault in INJECTED else None)
     res.detect_ms = ms(t.injected_s, t.tripped_s)
     res.stopped_ms = ms(t.injected_s, t.still_s)
     res.extra["trip_to_still_ms"] = ms(t.tripped_s, t.still_s)
+    trips = estop_events(rec)
+    res.stopped = trips[-1].reason if trips else ""
+    res.extra["stream_started"] = any(e.kind == "motion" and e.reason == "stream start"
+                                      for e in rec.events)
 
 
-@pytest.mark.parametrize("row", ROWS, ids=[f"{r.fault}-{r.phase}".replace(" ", "_") for r in ROWS])
-def test_fault(row: Row, axes, mech, module_dir, table):
-    name = f"{row.fault}-{row.phase}".replace(" ", "_").replace("/", "")
-    res = Result(row.fault, row.phase, load=round(os.getloadavg()[0], 1))
+@pytest.mark.parametrize("row", ROWS, ids=[r.name for r in ROWS])
+def test_fault(row: Row, axes, mech, machine, module_dir, table):
+    res = Result(row.fault, row.phase, row.joint, full_check=row.full_check,
+                 load=round(os.getloadavg()[0], 1))
     table.append(res)
+    STEP_TIMES.clear()
+    t0_s = time.monotonic()
     axes.ensure(keep_port=True)
     try:
-        _run_row(row, axes, mech, module_dir, name, res)
+        _run_row(row, Rig(axes, mech, machine, module_dir), res)
     except BaseException:
         # whatever failed, the next row starts on fresh, fault-free drives (same bus)
         axes.close()
         raise
+    finally:
+        res.row_s = round(time.monotonic() - t0_s, 1)
+        res.extra["steps_s"] = dict(STEP_TIMES)
 
 
-def _run_row(row: Row, axes, mech, module_dir: Path, name: str, res: Result) -> None:
-    if row.phase == "homing":
-        rc, stderr, rec_path, a = _during_homing(row, axes, module_dir, name, res)
-    elif row.phase == "streaming":
-        rc, stderr, rec_path, a = _during_streaming(row, axes, mech, module_dir, name, res)
-    else:
-        rc, stderr, rec_path, a = _at_idle(row, axes, mech, module_dir, name, res)
+def _run_row(row: Row, rig: Rig, res: Result) -> None:
+    rc, output, rec_path, a = PHASES[row.phase](row, rig, row.name, res)
     rec = _read(rec_path)
     res.rc = rc
-    res.reason = _reason(rec, stderr)
-    _times(row, rec, res, None)
+    res.reason = _reason(rec, output)
+    _times(row, rec, res)
     second = None
     if a.second is not None:
-        second_rc = a.second.wait(60)
-        second = (second_rc, a.second.stderr)
+        second = (a.second.wait(60), a.second.stderr)
         a.second.close()
-        res.extra["second_rc"] = second_rc
+        res.extra["second_rc"] = second[0]
         res.extra["second"] = (second[1].strip().splitlines() or [""])[-1]
     if a.killed_host:
         # the drives stop by themselves: host heartbeat timeout (250 ms), then the quick stop
         # from search speed; judged on the frames of the last second of the window
-        heard = Listener(axes.port).collect(max(0.2, a.t_kill_s + 2.2 - time.monotonic()))
+        heard = Listener(rig.axes.port).collect(max(0.2, a.t_kill_s + 2.2 - time.monotonic()))
         late = heard.position_span(after_s=a.t_kill_s + 1.2)
         res.extra["drives_still_after_kill"] = bool(
             not np.isnan(late[LINEAR]).any() and late[LINEAR].max() <= STILL_MM)
-    _recover(row, axes, mech, module_dir, name, res)
+    lifts = lift_motion(rig.axes.port, rec) if rig.axes.proc.poll() is None else []
+    res.lifts_mm = {f"J{m.joint}": m.moved_mm for m in lifts}
+    res.extra["lift_window_s"] = {f"J{m.joint}": m.window_s for m in lifts}
+    _recover(row, rig, row.name, res)
     print(json.dumps(asdict(res)))
-    assert "Traceback" not in stderr, stderr
-    assert rc == row.rc, f"{row.fault} during {row.phase}: exit {rc}, want {row.rc}\n{stderr}"
+    _judge(row, res, output, rec, second, a)
+    res.passed = True
+
+
+def _judge(row: Row, res: Result, output: str, rec, second, a) -> None:
+    what = f"{row.fault} during {row.phase} on J{row.joint}"
+    assert "Traceback" not in output, output
+    assert res.rc == row.rc, f"{what}: exit {res.rc}, want {row.rc}\n{output}"
     if row.reason:
-        assert row.reason in res.reason, (res.reason, stderr)
-    if rc == 3 and rec is not None:
+        text = output if row.phase == "reset" else res.reason
+        assert re.search(row.reason, text), f"{what}: {row.reason!r} not in {text!r}"
+    if res.rc == 3 and rec is not None:
         assert any(e.reason.startswith("all drives stopped") for e in estop_events(rec)) or (
-            row.fault in ("drive muted", "drives killed")), [e.reason for e in estop_events(rec)]
+            row.fault in POWER_CYCLE), [e.reason for e in estop_events(rec)]
+    if row.fault.startswith("paired mismatch"):
+        assert not res.extra.get("stream_started"), f"{what}: the dock streamed"
+    for joint, moved in res.lifts_mm.items():
+        blind = row.fault in POWER_CYCLE and f"J{row.joint}" == joint
+        assert moved is not None or blind, f"{what}: {joint} did not answer after the stop"
+        assert moved is None or moved < LIFT_HELD_MM, (
+            f"{what}: {joint} moved {moved:.3f} mm after the stop (limit {LIFT_HELD_MM} mm)")
     if second is not None:
         assert second[0] == 4 and "another host" in second[1], second[1]
     if a.killed_host:
         assert res.extra["drives_still_after_kill"], "drives still moving after the host died"
-    assert res.status_rc == 0, f"status after {row.fault}: exit {res.status_rc}"
-    assert res.reset_rc == 0, f"reset after {row.fault}: exit {res.reset_rc}"
-    assert res.next_rc == 0, f"home + dock after {row.fault}: {res.extra['next_stderr']}"
+    if row.full_check:
+        assert res.status_rc == 0, f"status after {what}: exit {res.status_rc}"
+        assert res.reset_rc == 0, f"reset after {what}: exit {res.reset_rc}"
+        assert res.next_rc == 0, f"home + dock after {what}: {res.extra['next_stderr']}"
