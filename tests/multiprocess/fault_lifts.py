@@ -2,7 +2,7 @@
 
 After an e-stop the drives are in PRE-OPERATIONAL and send no TPDO1, so the lifts' positions
 are read by SDO (0x6064, the position actual value) from the test process: once when the
-command has ended and once at least ``WINDOW_S`` after the stop, each stamped with its answer
+command has ended and once at least ``WINDOW_S`` after the stop (after the latest reference), each stamped with its answer
 frame's receive time. The reference is the position the host itself read to verify the lift
 still (its last 0x6064 read of that lift after its e-stop frame, in the recording), or, where
 the host verified nothing (no stop, or no host left), the first read of the test.
@@ -67,7 +67,7 @@ def lift_motion(port: int, rec) -> list[LiftMotion]:
     try:
         first = _read_lifts(bus)
         stamps = [t for _, t in host.values()] or [t for _, t in first.values()] or [time.time()]
-        wait_s = min(stamps) + WINDOW_S - time.time()
+        wait_s = max(stamps) + WINDOW_S - time.time()
         if wait_s > 0:
             time.sleep(wait_s)
         last = _read_lifts(bus)

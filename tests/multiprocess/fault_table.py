@@ -12,8 +12,8 @@ import json
 import sys
 
 HEADER = ("| Fault | Phase | Drive | Exit | Reason recorded | What stopped | Fault → e-stop (ms) "
-          "| Fault → all still (ms) | J3 / J7 moved after (mm) | next status / reset / home + dock "
-          "| row (s) | load |")
+          "| Fault → all still (ms) | J3 / J7 moved after (mm) "
+          "| next status / reset / home + dock | row (s) | load |")
 
 
 def _ok(rc) -> str:
