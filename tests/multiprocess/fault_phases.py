@@ -158,14 +158,10 @@ def _host_on_bus(port: int, b: Proc, timeout_s: float = 20.0) -> None:
 
 
 def _during_reset(row: Row, rig: Rig, name: str, res):
-    """The drives held after a motion command, e-stopped; the fault comes once ``reset`` is
-    on the bus."""
-    home = rig.prepare(name)
+    """The drives as a reset leaves them, e-stopped (``dockctl estop``); the fault comes once
+    the next ``reset`` is on the bus."""
+    rig.prepare(name)
     port = rig.axes.port
-    jog = run_dockctl(["jog", "z", "+0.2", *home, *rig.machine, *bus_args(port),
-                       "--record", str(rig.out / f"{name}-jog.mcap")], rig.out, f"{name}-jog", 90)
-    assert jog.rc == 0, f"jog before the reset row: {jog.stderr}"
-    rig.axes.homed = True
     es = run_dockctl(["estop", *bus_args(port)], rig.out, f"{name}-estop", 30)
     assert es.rc == 0, f"estop before the reset row: {es.stderr}"
     b = dockctl(["reset", *rig.machine, *bus_args(port)], rig.out, f"{name}-B")

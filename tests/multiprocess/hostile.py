@@ -30,16 +30,21 @@ def _tpdo1_ahead(bus: can.BusABC, node: int, seconds: float, period_s: float) ->
     """After each real TPDO1 of ``node``, a forged one ``LEAD_S`` before the next is due."""
     cid = 0x180 + node
     sent = 0
+    forged: set[bytes] = set()  # the bus hands this process its own frames back
     end = time.monotonic() + seconds
     while (left := end - time.monotonic()) > 0:
         msg = bus.recv(left)
         if msg is None or msg.arbitration_id != cid or len(msg.data) != 8:
+            continue
+        if bytes(msg.data) in forged:
+            forged.discard(bytes(msg.data))
             continue
         pos, status, counter = _TPDO1.unpack(bytes(msg.data))
         wait_s = msg.timestamp + period_s - LEAD_S - time.time()
         if wait_s > 0:
             time.sleep(wait_s)
         data = _TPDO1.pack(pos + OFFSET_COUNTS, status, (counter + 1) & 0xFFFF)
+        forged.add(data)
         bus.send(can.Message(arbitration_id=cid, data=data, is_extended_id=False))
         sent += 1
     return sent

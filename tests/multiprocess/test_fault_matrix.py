@@ -128,17 +128,25 @@ def design_load(axes, module_dir):
             p.wait(10)
 
 
+class Table:
+    """Each row's result, appended as a JSON line as soon as the row ends (a run cut short
+    keeps the rows it finished)."""
+
+    def __init__(self, module_dir: Path) -> None:
+        self.paths = [module_dir / "fault-matrix.jsonl"]
+        if os.environ.get("DOCKCTL_FAULT_TABLE"):
+            self.paths.append(Path(os.environ["DOCKCTL_FAULT_TABLE"]))
+
+    def write(self, res: Result) -> None:
+        line = json.dumps(asdict(res)) + "\n"
+        for path in self.paths:
+            with open(path, "a") as f:
+                f.write(line)
+
+
 @pytest.fixture(scope="module")
 def table(module_dir):
-    path = module_dir / "fault-matrix.jsonl"
-    extra = os.environ.get("DOCKCTL_FAULT_TABLE")
-    rows: list[Result] = []
-    yield rows
-    lines = [json.dumps(asdict(r)) + "\n" for r in rows]
-    path.write_text("".join(lines))
-    if extra:
-        with open(extra, "a") as f:
-            f.writelines(lines)
+    return Table(module_dir)
 
 
 # ---- judging a row ---------------------------------------------------------------------------
@@ -205,7 +213,6 @@ def _times(row: Row, rec, res: Result) -> None:
 def test_fault(row: Row, axes, mech, machine, module_dir, table):
     res = Result(row.fault, row.phase, row.joint, full_check=row.full_check,
                  load=round(os.getloadavg()[0], 1))
-    table.append(res)
     STEP_TIMES.clear()
     t0_s = time.monotonic()
     axes.ensure(keep_port=True)
@@ -222,6 +229,7 @@ def test_fault(row: Row, axes, mech, machine, module_dir, table):
     finally:
         res.row_s = round(time.monotonic() - t0_s, 1)
         res.extra["steps_s"] = dict(STEP_TIMES)
+        table.write(res)
 
 
 def _run_row(row: Row, rig: Rig, res: Result) -> None:
