@@ -48,7 +48,7 @@ class Rig:
         ax.ensure()
         if ax.touched:
             r = run_dockctl(["reset", *self.machine, *bus_args(ax.port)], self.out,
-                            f"{name}-prepare", 30)
+                            f"{name}-prepare", 60)
             assert r.rc == 0, f"reset before the row: {r.stderr}{r.diagnosis}"
         ax.touched = True
         return [] if ax.homed else ["--home"]
@@ -122,9 +122,14 @@ def _during_streaming(row: Row, rig: Rig, name: str, res):
 
 
 def _at_idle(row: Row, rig: Rig, name: str, res):
-    """Applied while no command runs; then (J1 and process rows) ``status``, then a dock with
-    the fault present."""
-    home = rig.prepare(name)
+    """Applied while no command runs, the drives homed; then (J1 and process rows) ``status``,
+    then a dock with the fault present."""
+    if rig.prepare(name):  # homed before the fault: the dock it hits does not home
+        hm = run_dockctl(["home", *rig.machine, *bus_args(rig.axes.port)], rig.out,
+                         f"{name}-home", 120)
+        assert hm.rc == 0, f"homing before the idle row: {hm.stderr}{hm.diagnosis}"
+        rig.axes.homed = True
+    home: list[str] = []
     a = apply(row, rig.axes, None, rig.second_dock(name))
     if row.joint in (0, 1):  # what status says with the fault present (recorded, not judged)
         st = run_dockctl(["status", *bus_args(rig.axes.port), "--json"], rig.out,

@@ -190,9 +190,10 @@ def _recover(row: Row, rig: Rig, name: str, res: Result) -> None:
 
 def _unhomes(row: Row, res: Result) -> bool:
     """The row leaves the drives to be homed again: a homing it cut short, a drive rebooted
-    or powered again, or a drive's feedback shifted against its motor."""
+    or powered again, a drive's feedback shifted against its motor, or a stall (the drive's
+    missed steps lose its homing)."""
     return ((row.phase == "homing" and res.rc != 0) or row.fault in POWER_CYCLE
-            or row.fault in ("encoder glitch", "NMT reset of the lift", "drive boot-up")
+            or row.fault in ("stall", "encoder glitch", "NMT reset of the lift", "drive boot-up")
             or row.fault.startswith("paired mismatch"))
 
 
