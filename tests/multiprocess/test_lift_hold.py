@@ -25,6 +25,7 @@ import pytest
 import yaml
 from dockctl.host.planning import load_mechanism
 from dockctl.host.recording import read_recording
+from dockctl.protocol.cia402 import SW_HOMED
 from dockctl.protocol.errors import DecodeError
 from dockctl.protocol.pdo import FeedbackPdo
 from dockctl.protocol.sdo import SdoRequest, SdoRequestKind
@@ -157,6 +158,25 @@ class Outcome:
     estop_s: float
 
 
+def _home_what_is_lost(axes: VirtualAxes, out: Path, name: str) -> list[str]:
+    """Home only the joints whose drives report un-homed (a stall, a glitch or a reset
+    un-homes one lift; its pair is homed with it); ``["--home"]`` for the dock if no drive
+    reports at all (fresh drives in PRE-OPERATIONAL)."""
+    tap = Tap(axes.port)
+    try:
+        time.sleep(0.3)
+    finally:
+        tap.close()
+    if len(tap.feedback) < 8:
+        return ["--home"]
+    lost = [f"J{n}" for n, rows in sorted(tap.feedback.items()) if not rows[-1][2] & SW_HOMED]
+    if lost:
+        r = run_dockctl(["home", "--joints", ",".join(lost), *bus_args(axes.port)], out,
+                        f"{name}-home", 120)
+        assert r.rc == 0, r.stderr + r.diagnosis
+    return []
+
+
 def _lift_case(axes: VirtualAxes, mech, out: Path, name: str, node: int, fault) -> Outcome:
     """A dock in B, the fault on lift ``node`` once J1 moves; what the lift did afterwards."""
     axes.ensure()
@@ -165,9 +185,10 @@ def _lift_case(axes: VirtualAxes, mech, out: Path, name: str, node: int, fault) 
         r = run_dockctl(["reset", *bus_args(axes.port)], out, f"{name}-reset", 30)
         assert r.rc == 0, r.stderr + r.diagnosis
     axes.touched = True
+    home = _home_what_is_lost(axes, out, name)
     goal = far_goal(mech, np.zeros(8), REACH_MM)
     rec_path = out / f"{name}.mcap"
-    b = dockctl(["dock", "--home", "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(axes.port),
+    b = dockctl(["dock", *home, "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(axes.port),
                  "--record", str(rec_path)], out, f"{name}-B")
     tap = None
     try:
