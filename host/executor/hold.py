@@ -37,7 +37,9 @@ from dockctl.protocol.errors import DecodeError
 #: after the power stage turned off, how long past the brake's engage time the host waits
 #: for the drive to report it engaged before it judges the joint anyway
 BRAKE_REPORT_MARGIN_S = 0.2
-_ENERGISED = (State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE, State.FAULT_REACTION_ACTIVE)
+#: host time beyond ``silent_s`` after which a bus that delivers nothing at all counts as silent
+#: (frames handled late by a busy host move bus time, not this)
+SILENT_BUS_S = 1.5
 
 
 class Hold(enum.Enum):
@@ -207,11 +209,11 @@ class HoldWatch:
 
 
 def observe_holds(drives, watches: Sequence[HoldWatch], after_s: float, clock,
-                  settle_timeout_s: float, host_timeout_s: float,
+                  settle_timeout_s: float, host_timeout_s: float, silent_s: float = 0.5,
                   poll_s: float = 0.02) -> list[HoldVerdict]:
     """Feed each drive's TPDO1 frames stamped after ``after_s`` to its watch until every
     window is complete; a drive that does not settle within ``settle_timeout_s`` of frame
-    time is judged from then on, one that stays silent is NOT VERIFIED.
+    time is judged from then on, one that sends nothing for ``silent_s`` is NOT VERIFIED.
 
     Args:
         drives: the RemoteDrives, in the order of ``watches``.
@@ -219,9 +221,13 @@ def observe_holds(drives, watches: Sequence[HoldWatch], after_s: float, clock,
         clock: the link's bus clock (``newest_frame_s``: the newest frame handled).
         settle_timeout_s: frame time allowed for settling.
         host_timeout_s: host time after which the observation ends whatever came.
+        silent_s: a drive with no frame this long after ``after_s`` (bus time; host time
+            plus :data:`SILENT_BUS_S` when nothing is handled at all) is given up.
     """
     seen = [after_s] * len(watches)
-    deadline = time.monotonic() + host_timeout_s
+    heard = [False] * len(watches)
+    started = time.monotonic()
+    deadline = started + host_timeout_s
     give_up_s = after_s + settle_timeout_s + max(w.window_s for w in watches) + 0.5
     while True:
         for i, (d, w) in enumerate(zip(drives, watches, strict=True)):
@@ -230,7 +236,11 @@ def observe_holds(drives, watches: Sequence[HoldWatch], after_s: float, clock,
                     w.begin_anyway(fb.frame_s)
                 w.feed(HoldSample(fb.frame_s, fb.position, fb.statusword))
                 seen[i] = fb.frame_s
-        if all(w.done for w in watches):
+                heard[i] = True
+        # bus time says a drive is silent; host time only when nothing at all is handled
+        silent = clock.newest_frame_s > after_s + silent_s or \
+            time.monotonic() > started + silent_s + SILENT_BUS_S
+        if all(w.done or (silent and not h) for w, h in zip(watches, heard, strict=True)):
             break
         if time.monotonic() > deadline or clock.newest_frame_s > give_up_s:
             break

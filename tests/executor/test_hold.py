@@ -4,6 +4,7 @@ feedback: positions on frame timestamps and the statusword."""
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 import pytest
@@ -147,3 +148,36 @@ def test_the_stop_error_says_it_per_joint_and_a_dropping_lift_loudest() -> None:
     assert str(loud).startswith(loud.alarm + ". dock aborted")
     assert str(loud).endswith("J3 NOT HELD (moving "
                               f"{sinking.speed_per_s:+.2f} mm/s), J7 held by torque")
+
+
+class _Drive:
+    """A drive's kept TPDO1 frames (what RemoteDrive.feedback_after returns)."""
+
+    def __init__(self, frames) -> None:
+        self.frames = frames
+
+    def feedback_after(self, frame_s: float):
+        from dockctl.host.devices.drive import Feedback
+
+        return [Feedback(p, sw, 0, t, t) for t, p, sw in self.frames if t > frame_s]
+
+
+class _Clock:
+    newest_frame_s = 0.0
+
+
+def test_observe_gives_up_on_a_silent_drive_at_once() -> None:
+    """Feedback from J3 for 0.6 s of bus time, none from J1: J3 judged, J1 NOT VERIFIED,
+    without waiting for the settle timeout."""
+    from dockctl.host.executor.hold import observe_holds
+
+    t0 = 100.0
+    j3 = _Drive([(t0 + 0.01 * i, 5.0, QSA) for i in range(1, 61)])
+    clock = _Clock()
+    clock.newest_frame_s = t0 + 0.6
+    watches = [HoldWatch(n, "mm", STILL_MM, 0.5, None) for n in ("J1", "J3")]
+    started = time.monotonic()
+    v = observe_holds([_Drive([]), j3], watches, t0, clock, settle_timeout_s=5.0,
+                      host_timeout_s=10.0, silent_s=0.5)
+    assert time.monotonic() - started < 1.0
+    assert [x.hold for x in v] == [Hold.NOT_VERIFIED, Hold.TORQUE]
