@@ -106,7 +106,10 @@ def test_sigkill_of_the_drives_is_an_estop_within_the_detection_time(drives_kill
     # scheduling margin on this loaded 2-core machine
     assert 0.1 < detect < 0.30 + 0.25, f"e-stop {detect:.3f} s after the kill"
     last_line = stderr.strip().splitlines()[-1]
-    assert last_line.startswith("dockctl dock: dock aborted: ") and "lost" in last_line, stderr
+    # with no drive left to report, no joint is verified held: the lifts lead the line, loud
+    assert last_line.startswith("dockctl dock: LIFT J3 NOT VERIFIED (NO FEEDBACK); LIFT J7 "
+                                "NOT VERIFIED (NO FEEDBACK). dock aborted: "), stderr
+    assert "lost" in last_line and "J1 NOT VERIFIED (no feedback)" in last_line, stderr
     assert rec.feedback.host_time_s[-1] > t_kill - 0.1, "feedback stopped before the kill"
     print(f"SIGKILL A: B e-stopped {detect * 1000:.0f} ms after the kill ({trip.reason!r}), "
           f"exited {t_exit - t_kill:.1f} s after it")
