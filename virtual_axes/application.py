@@ -281,7 +281,8 @@ class Cia402Application(OperatingModes):
         """0x6007 reaction to an e-stop NMT command or the loss of the host heartbeat."""
         option = _int(self.values, (od.ABORT_CONNECTION_OPTION_CODE, 0), 3)
         powered = self.sm.state in _VOLTAGE_ON  # only then is there something to stop
-        self._latch_estop(code, detail)
+        if powered or code is EmcyCode.NETWORK_ESTOP:
+            self._latch_estop(code, detail)  # an e-stop frame always; a lost host if it stopped
         self.ip.disable()
         if option == AbortConnectionOption.FAULT.value:
             if powered:
@@ -305,7 +306,7 @@ class Cia402Application(OperatingModes):
 
     def _latch_estop(self, code: EmcyCode, detail: int) -> None:
         """0x2060 (docs/protocol.md §11): the first abort-connection event since the host last
-        cleared it, whatever the state; it changes no behaviour, the host reads it."""
+        cleared it; it changes no behaviour, the host reads it."""
         v = self.values
         if _int(v, (od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE)):
             return

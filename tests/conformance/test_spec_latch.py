@@ -102,3 +102,15 @@ def test_host_configures_each_supported_period_on_drives_that_check_each_write(t
                 rec = node.sdo[PERIOD]
                 found = InterpolationPeriod(int(rec[1].raw), int(rec[2].raw)).period_us
                 assert found == period_us, (node.id, found)
+
+
+def test_a_lost_host_heartbeat_latches_only_a_drive_that_had_something_to_stop(wire) -> None:
+    host_heartbeat = p.Heartbeat(p.HOST_NODE_ID, p.NmtState.OPERATIONAL)
+    wire.send(host_heartbeat)  # the drives start watching (0x1016:01 = 250 ms at power-up)
+    wire.step(300)  # ... and lose it: J1 stands in SWITCH ON DISABLED
+    assert wire.read(od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE) == 0
+    enable(wire, PP)
+    wire.send(host_heartbeat)
+    wire.step(300)  # lost again, J1 energised: it stops, and keeps why
+    assert wire.read(od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE) == 0x8130
+    assert wire.read(od.ESTOP_LATCH, od.ESTOP_LATCH_DETAIL) == 0
