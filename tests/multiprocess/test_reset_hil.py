@@ -14,6 +14,7 @@ import signal
 import threading
 import time
 
+import can
 import numpy as np
 import pytest
 from dockctl.host.planning import load_mechanism
@@ -21,14 +22,18 @@ from dockctl.host.recording import read_recording
 from dockctl.protocol.pdo import FeedbackPdo
 from fault_rig import sdo_download
 from mp_rig import (
+    LONG_REACH_MM,
     PLAN_FAST,
     ROOT,
     SCALINGS,
     STILL_MM,
     VirtualAxes,
     bus_args,
+    dockctl,
     estop_events,
+    far_goal,
     goal_arg,
+    joints_now,
     open_bus,
     pose_of,
     prepare,
@@ -103,6 +108,16 @@ def _reset_heard(axes, out, name: str, after_s: float = 2.0):
     return r, positions
 
 
+def _estop_frame(port: int) -> None:
+    """The e-stop frame ``000#8000`` from the test process (what ``dockctl estop`` sends)."""
+    bus = open_bus(port)
+    try:
+        bus.send(can.Message(arbitration_id=0x000, data=bytes([0x80, 0x00]),
+                             is_extended_id=False))
+    finally:
+        bus.shutdown()
+
+
 def _lift_excursion_mm(heard: dict[int, list[float]], before: np.ndarray) -> np.ndarray:
     """Per lift, the largest distance of any TPDO1 position heard from ``before``."""
     out = []
@@ -156,8 +171,7 @@ def test_reset_fault_resets_a_faulted_drive_and_keeps_the_lifts(axes, mech, modu
         assert sdo_download(axes.port, 1, ABORT_CONNECTION_OPTION_CODE, 0, 1, 2)
         b, _, _ = start_long_dock(axes, mech, module_dir, "fault")
         wait_until_moving(axes, b)
-        c = run_dockctl(["estop", *bus_args(axes.port)], module_dir, "fault-estop", 30)
-        assert c.rc == 0, c.stderr + c.diagnosis
+        _estop_frame(axes.port)  # at once: a process start-up under load may come too late
         assert b.wait(40) == 3, b.stderr
         time.sleep(0.3)
         rows = _query(axes.port, module_dir, "fault-q")
@@ -178,14 +192,25 @@ def test_reset_fault_resets_a_faulted_drive_and_keeps_the_lifts(axes, mech, modu
 
 
 def test_reset_beside_a_running_dock_is_refused_and_the_dock_goes_on(axes, mech, module_dir):
-    b, rec_path, _ = start_long_dock(axes, mech, module_dir, "beside")
+    home = prepare(axes, module_dir, "beside")
+    here = joints_now(axes.port) if not home else np.zeros(8)
+    goal = far_goal(mech, here, LONG_REACH_MM)
+    rec_path = module_dir / "beside.mcap"
+    # the average-optimal point (not the fastest): a dock of tens of seconds, so the reset's
+    # start-up on a loaded machine still lands mid-dock
+    b = dockctl(["dock", *home, "--goal", goal_arg(goal), "--population", "12", "--iterations",
+                 "5", *bus_args(axes.port), "--record", str(rec_path)], module_dir, "beside-B")
     try:
+        b.wait_for_stderr("docking:", 90.0)
+        axes.homed = True
         wait_until_moving(axes, b)
         r = run_dockctl(["reset", *bus_args(axes.port)], module_dir, "beside-reset", 30)
-        rc_b = b.wait(60)
+        running = b.poll() is None
+        rc_b = b.wait(120)
         why = b.stderr + b.diagnosis()
     finally:
         b.close()
+    assert running, f"the dock ended before the reset did: {why}"
     assert r.rc == 4, r.stderr + r.diagnosis
     assert "another host is driving this bus" in r.stderr.strip().splitlines()[-1], r.stderr
     assert rc_b == 0, why
