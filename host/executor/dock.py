@@ -23,11 +23,13 @@ from dockctl.host.executor.operations import (
     check_final_pose,
     home,
     measured_pose,
+    pose_line_profile,
     resample_profile,
     run_stream,
     sample_trajectory,
 )
 from dockctl.host.executor.planner_process import plan_in_subprocess
+from dockctl.host.executor.start_check import START_STEP_DEG, START_STEP_MM
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose
 from dockctl.host.planning.output import plan_document
@@ -36,6 +38,8 @@ from dockctl.host.planning.problem import PlannerOptions
 from dockctl.host.recording import EventKind
 from dockctl.protocol.joints import JOINTS
 
+#: how far a given plan's first joints may be from the measured ones without an approach
+START_STEP = np.array([START_STEP_DEG if j.unit == "deg" else START_STEP_MM for j in JOINTS])
 MIN_MOVE_MM = 0.01
 MIN_MOVE_DEG = 0.001
 #: The dock summary's pose keys (plan.json's vocabulary).
@@ -179,6 +183,13 @@ def _given_plan(session: Session, current: Pose, loaded) -> tuple[np.ndarray, fl
                          f"(tolerance {tol.plan_start_mm} mm, {tol.plan_start_deg} deg)")
     setpoints = resample_profile(loaded.times_s, loaded.joints, session.cfg.stream.period_s)
     session.recorder.plan(dict(loaded.document, segment="dock"))
+    measured = np.asarray(session.axes.positions())
+    if (np.abs(setpoints[0] - measured) > START_STEP).any():
+        # within the plan-start tolerance but not at the plan's first joints: a short
+        # jerk-limited line there first (never a step into the plan)
+        session.recorder.event(EventKind.MOTION, "approach to the plan's start")
+        run_stream(session, pose_line_profile(session, current, start_pose), start_pose,
+                   "approach")
     return setpoints, loaded.duration_s
 
 

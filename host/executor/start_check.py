@@ -92,10 +92,14 @@ def check_stream_start(mech: Mechanism, measured: np.ndarray, setpoints: np.ndar
     if (step > tol).any():
         off = [int(j) for j in np.nonzero(step > tol)[0]]
         named = ", ".join(f"{JOINT_NAMES[j]} {step[j]:.3f} {JOINTS[j].unit}" for j in off)
+        if abs(span_err) >= 2 * START_STEP_MM:
+            why = (f"the paired joints disagree by {span_err:+.3f} mm on the support distance; "
+                   f"{_recover(off)}")
+        else:
+            why = "plan from where the machine stands"
         raise MotionAborted(
             f"not starting: the plan starts away from the measured joints ({named}; tolerance "
-            f"{START_STEP_MM:g} mm, {START_STEP_DEG:g} deg): the paired joints disagree by "
-            f"{span_err:+.3f} mm on the support distance; {_recover(off)}")
+            f"{START_STEP_MM:g} mm, {START_STEP_DEG:g} deg): {why}")
     worst = _check_derivatives(mech, measured, sp, period_s, tol)
     return StartCheck(span_err, tuple(float(s) for s in step), worst)
 
