@@ -139,21 +139,27 @@ def recording_peaks(path: str, mech_path: str) -> None:
     segment (the trajectory clock restarts at each: approach, dock)."""
     from dockctl.host.recording.reader import read_recording
 
+    from mcap.reader import make_reader
+
     rec = read_recording(path)
     sp = rec.setpoints
+    with open(path, "rb") as f:  # every /plan in log order: one per streamed segment
+        plans = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/plan"])]
     limits = load_mechanism(mech_path).limits_array()
     starts = [0, *(np.flatnonzero(np.diff(sp.motion_time_s) < 0) + 1), len(sp)]
-    for a, b in zip(starts[:-1], starts[1:], strict=True):
+    if len(plans) != len(starts) - 1:
+        plans = [{}] * (len(starts) - 1)
+    for a, b, doc in zip(starts[:-1], starts[1:], plans, strict=True):
         q, t = sp.positions[a:b], sp.motion_time_s[a:b]
         if b - a < 4:
             continue
         period = float(np.median(np.diff(t)))
         # the executor writes the drives' own position over the first setpoint (within the
-        # encoder quantisation): the dock segment's is compared with the recorded plan's start
-        # and replaced by it for the differences (the step is reported apart)
+        # encoder quantisation): it is compared with the segment's recorded plan's start and
+        # replaced by it for the differences (the step is reported apart)
         step = float("nan")
-        plan_start = (rec.plan or {}).get("start_joints")
-        if b == len(sp) and isinstance(plan_start, dict):
+        plan_start = doc.get("start_joints")
+        if isinstance(plan_start, dict):
             start = np.array(list(plan_start.values()), dtype=float)
             step = float(np.max(np.abs(q[0] - start)))
             q = np.vstack([start[None], q[1:]])
@@ -161,7 +167,7 @@ def recording_peaks(path: str, mech_path: str) -> None:
         peaks = {name: float(np.max(np.abs(np.diff(q, k, axis=0) / period**k).max(axis=0)
                                     / limits[k]))
                  for k, name in ((1, "velocity"), (2, "accel"), (3, "jerk"))}
-        print(f"{Path(path).name}: segment of {t[-1] - t[0]:.2f} s ({b - a} setpoints at "
+        print(f"{Path(path).name}: {doc.get('segment', 'segment')} of {t[-1] - t[0]:.2f} s ({b - a} setpoints at "
               f"{period * 1e3:.0f} ms): peak share of the limits |v| {peaks['velocity']:.3f} "
               f"|a| {peaks['accel']:.3f} |jerk| {peaks['jerk']:.3f}; first setpoint (the drives' "
               f"position) vs the plan's start: {step * 1e3:.1f} µm")
