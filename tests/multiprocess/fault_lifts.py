@@ -2,8 +2,8 @@
 
 After an e-stop the drives are in PRE-OPERATIONAL and send no TPDO1, so the lifts' positions
 are read by SDO (0x6064, the position actual value) from the test process: once when the
-command has ended and once at least ``WINDOW_S`` after the stop (after the latest reference), each stamped with its answer
-frame's receive time. The reference is the position the host itself read to verify the lift
+command has ended and once at least ``WINDOW_S`` after the stop (after the latest reference),
+each stamped with its answer frame's receive time. The reference is the position the host itself read to verify the lift
 still (its last 0x6064 read of that lift after its e-stop frame, in the recording), or, where
 the host verified nothing (no stop, or no host left), the first read of the test.
 """

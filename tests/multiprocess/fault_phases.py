@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 from fault_apply import apply
-from fault_rows import Row
+from fault_rig import POSITION_ACTUAL_VALUE, sdo_upload_i32
+from fault_rows import LIFTS, Row
 from mp_rig import (
+    SCALINGS,
     Listener,
     Proc,
     bus_args,
@@ -30,6 +32,7 @@ LONG_REACH = (40.0, 12.0, 6.0)
 SHORT_REACH = (10.0, 4.0, 2.0)
 #: the roll (deg) of the docks of a J4 row, so that the rotary moves
 ROLL_DEG = 0.3
+DROPPED_MM = 20.0
 #: (stderr line, delay s) after which a homing row's fault comes, by faulted joint: the pair's
 #: homing has begun (J4/J8 home last and briefly: their fault is there before they start)
 HOMING_AT = {0: ("homing J1, J5", 0.3), 1: ("homing J1, J5", 0.3), 3: ("homing J3, J7", 0.0),
@@ -51,6 +54,8 @@ class Rig:
                             f"{name}-prepare", 60)
             assert r.rc == 0, f"reset before the row: {r.stderr}{r.diagnosis}"
         ax.touched = True
+        if ax.homed and _lifts_dropped(ax.port):
+            ax.homed = False  # a lift left unheld has sunk far from any row's pose: home again
         return [] if ax.homed else ["--home"]
 
     def dock(self, home: list[str], reach, name: str, roll: bool = False) -> Proc:
@@ -67,6 +72,20 @@ class Rig:
             ["dock", "--goal", "480,144,1216,0,0,0", *PLAN, *self.machine,
              *bus_args(self.axes.port), "--record", str(self.out / f"{name}-second.mcap")],
             self.out, f"{name}-C")
+
+
+def _lifts_dropped(port: int) -> bool:
+    """A lift farther than ``DROPPED_MM`` from the zero pose (the rows' docks stay within a
+    few mm of it), by SDO (0x6064), so the drives need not be OPERATIONAL."""
+    bus = open_bus(port)
+    try:
+        for node in LIFTS:
+            got = sdo_upload_i32(bus, node, POSITION_ACTUAL_VALUE)
+            if got is not None and abs(SCALINGS[node - 1].from_counts(got[0])) > DROPPED_MM:
+                return True
+        return False
+    finally:
+        bus.shutdown()
 
 
 def joints_or_zero(axes, home: list[str]) -> np.ndarray:
