@@ -102,9 +102,14 @@ def test_long_host_stall_is_a_margin_estop_not_a_jump(homed):
     rec.flush()
     r = read_recording(path)
     t_start = next(e.host_time_s for e in r.events if e.reason == "stream start")
-    fb = r.feedback.positions[r.feedback.host_time_s >= t_start, 0]
+    streaming = r.feedback.host_time_s >= t_start
+    fb = r.feedback.positions[streaming, 0]
     assert fb.size > 100
-    steps = np.abs(np.diff(fb))
+    # per feedback period: the drives send no TPDO1 between the e-stop (PRE-OPERATIONAL) and
+    # the host's NMT start that lets it watch them stand, so two records may lie periods apart
+    period_s = session.cfg.stream.period_s
+    periods = np.maximum(np.abs(np.diff(r.feedback.drive_time_s[streaming])) / period_s, 1.0)
+    steps = np.abs(np.diff(fb)) / periods
     assert steps.max() < 0.2, "the axis jumped"
     assert fb[-1] < 8.0 - 1.0, "the move did not stop"
 
@@ -151,7 +156,10 @@ def test_drive_heartbeat_loss_trips(homed):
             run_stream(session, sp, goal, "test")
     finally:
         timer.cancel()
-    assert time.monotonic() - t0 < 0.5 + 3 * 0.1 + 0.5
+    # detected within three heartbeat periods of the pause (plus scheduling margin); the
+    # reaction after it then watches every joint for stop.hold_window_s before it returns
+    assert session.safety.tripped.host_time_s - t0 < 0.5 + 3 * 0.1 + 0.5
+    assert time.monotonic() - t0 < 0.5 + 3 * 0.1 + 0.5 + session.cfg.stop.hold_window_s + 1.0
 
 
 def test_missed_steps_trip_a_monitor(homed):
