@@ -196,10 +196,11 @@ def test_reset_beside_a_running_dock_is_refused_and_the_dock_goes_on(axes, mech,
     here = joints_now(axes.port) if not home else np.zeros(8)
     goal = far_goal(mech, here, LONG_REACH_MM)
     rec_path = module_dir / "beside.mcap"
-    # the average-optimal point (not the fastest): a dock of tens of seconds, so the reset's
-    # start-up on a loaded machine still lands mid-dock
+    # the average-optimal point under a 25 s bound (not the fastest, ~6 s): a dock of 10-25 s,
+    # so the reset's start-up on a loaded machine still lands mid-dock
     b = dockctl(["dock", *home, "--goal", goal_arg(goal), "--population", "12", "--iterations",
-                 "5", *bus_args(axes.port), "--record", str(rec_path)], module_dir, "beside-B")
+                 "5", "--t-max-s", "25", *bus_args(axes.port), "--record", str(rec_path)],
+                module_dir, "beside-B")
     try:
         b.wait_for_stderr("docking:", 90.0)
         axes.homed = True
