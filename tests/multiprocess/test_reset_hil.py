@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from dockctl.host.planning import load_mechanism
 from dockctl.host.recording import read_recording
+from dockctl.protocol.cia402 import State, state_from_statusword
 from dockctl.protocol.pdo import FeedbackPdo
 from fault_rig import sdo_download
 from mp_rig import (
@@ -79,8 +80,10 @@ def _positions(rows: dict) -> np.ndarray:
 
 def _reset_heard(axes, out, name: str, after_s: float = 2.0):
     """``dockctl reset`` while the test process listens, from before its NMT Start until
-    ``after_s`` after it ended: (result, J1..J8 TPDO1 positions heard)."""
+    ``after_s`` after it ended: (result, J1..J8 TPDO1 positions heard, the last statusword
+    of each node)."""
     positions: dict[int, list[float]] = {}
+    statuswords: dict[int, int] = {}
     done = threading.Event()
 
     def listen() -> None:
@@ -93,6 +96,7 @@ def _reset_heard(axes, out, name: str, after_s: float = 2.0):
                 fb = FeedbackPdo.decode(msg.arbitration_id, bytes(msg.data))
                 n = msg.arbitration_id - 0x180
                 positions.setdefault(n, []).append(SCALINGS[n - 1].from_counts(fb.position_counts))
+                statuswords[n] = fb.statusword
         finally:
             bus.shutdown()
 
@@ -105,7 +109,7 @@ def _reset_heard(axes, out, name: str, after_s: float = 2.0):
     finally:
         done.set()
         t.join(5)
-    return r, positions
+    return r, positions, statuswords
 
 
 def _estop_frame(port: int) -> None:
@@ -147,7 +151,7 @@ def test_estop_is_latched_across_processes_until_reset_and_reset_keeps_the_lifts
         assert "UTC" in last and "e-stop frame on the bus" in last and "dockctl reset" in last
     after = _positions(_query(axes.port, module_dir, "latch-q2"))
     assert np.abs(after - before).max() <= STILL_MM, f"moved while latched: {before} -> {after}"
-    r, heard = _reset_heard(axes, module_dir, "latch-reset")
+    r, heard, _ = _reset_heard(axes, module_dir, "latch-reset")
     assert r.rc == 0, r.stderr + r.diagnosis
     moved = _lift_excursion_mm(heard, before)
     assert moved.max() < LIFT_MOVE_MM, f"lifts moved {moved} mm during the reset"
@@ -177,13 +181,12 @@ def test_reset_fault_resets_a_faulted_drive_and_keeps_the_lifts(axes, mech, modu
         rows = _query(axes.port, module_dir, "fault-q")
         assert rows["J1"]["cia402"] == "FAULT", rows["J1"]
         before = _positions(rows)
-        r, heard = _reset_heard(axes, module_dir, "fault-reset")
+        r, heard, statuswords = _reset_heard(axes, module_dir, "fault-reset")
         assert r.rc == 0, r.stderr + r.diagnosis
         assert "J1: SWITCH ON DISABLED" in r.stdout and "(found FAULT)" in r.stdout, r.stdout
         moved = _lift_excursion_mm(heard, before)
         assert moved.max() < LIFT_MOVE_MM, f"lifts moved {moved} mm during the reset"
-        after = _query(axes.port, module_dir, "fault-q2")
-        assert after["J1"]["cia402"] != "FAULT", after["J1"]
+        assert state_from_statusword(statuswords[1]) is not State.FAULT, hex(statuswords[1])
         print(f"reset of a FAULT J1: lifts moved {moved[0]:.3f}, {moved[1]:.3f} mm {r.diagnosis}")
     finally:
         if b is not None:
@@ -196,15 +199,14 @@ def test_reset_beside_a_running_dock_is_refused_and_the_dock_goes_on(axes, mech,
     here = joints_now(axes.port) if not home else np.zeros(8)
     goal = far_goal(mech, here, LONG_REACH_MM)
     rec_path = module_dir / "beside.mcap"
-    # the average-optimal point under a 25 s bound (not the fastest, ~6 s): a dock of 10-25 s,
-    # so the reset's start-up on a loaded machine still lands mid-dock
+    # the average-optimal point under a 40 s bound (not the fastest, ~6 s): a dock of 10-40 s,
+    # so the reset, started as the stream starts, lands mid-dock even after a slow start-up
     b = dockctl(["dock", *home, "--goal", goal_arg(goal), "--population", "12", "--iterations",
-                 "5", "--t-max-s", "25", *bus_args(axes.port), "--record", str(rec_path)],
+                 "5", "--t-max-s", "40", *bus_args(axes.port), "--record", str(rec_path)],
                 module_dir, "beside-B")
     try:
         b.wait_for_stderr("docking:", 90.0)
         axes.homed = True
-        wait_until_moving(axes, b)
         r = run_dockctl(["reset", *bus_args(axes.port)], module_dir, "beside-reset", 30)
         running = b.poll() is None
         rc_b = b.wait(120)
