@@ -84,3 +84,17 @@ def test_a_bad_homing_value_names_file_line_and_the_yaml_key(tmp_path: Path) -> 
                 if t.lstrip().startswith("J4: {method"))
     assert str(err.value) == (f"{path}:{line}: homing.joints.J4.search_speed: 30.0 is above "
                               "the maximum 20.0")
+
+
+def test_the_dock_selection_rule_and_its_margins(tmp_path: Path) -> None:
+    cfg = load_machine_config(MACHINE)
+    assert cfg.planning.select == "margins"
+    assert (cfg.planning.velocity_fraction, cfg.planning.accel_fraction,
+            cfg.planning.jerk_fraction) == (1.0, 0.9, 0.8)
+    path = _variant(tmp_path, "  jerk_fraction: 0.8", "  jerk_fraction: 1.2")
+    with pytest.raises(ConfigError, match=r":\d+: planning.jerk_fraction: 1.2 is above the "
+                       "maximum 1.0"):
+        load_machine_config(path)
+    path = _variant(tmp_path, "  select: margins", "  select: quickest")
+    with pytest.raises(ConfigError, match=r"planning.select: 'quickest' is not one of"):
+        load_machine_config(path)
