@@ -25,7 +25,8 @@ Moves: from the zero pose of the default platform (``configs/mechanism.yaml``) u
 otherwise: a few mm, the move of ``dockctl dock --goal 506,159,1227,0.4,0.3,3.0``, the demo
 scenario, the largest the strokes allow (190 mm of feed, and every linear joint near both ends
 of its stroke), the paper scenario on ``configs/mechanism-paper-model.yaml`` and the Table 5
-experiments on ``configs/studies/mechanism-paper-model-at-target.yaml``. The load (``os.getloadavg``) is printed before and after.
+experiments on ``configs/studies/mechanism-paper-model-at-target.yaml``. The load
+(``os.getloadavg``) is printed before and after.
 """
 
 from __future__ import annotations
@@ -167,7 +168,8 @@ def recording_peaks(path: str, mech_path: str) -> None:
         peaks = {name: float(np.max(np.abs(np.diff(q, k, axis=0) / period**k).max(axis=0)
                                     / limits[k]))
                  for k, name in ((1, "velocity"), (2, "accel"), (3, "jerk"))}
-        print(f"{Path(path).name}: {doc.get('segment', 'segment')} of {t[-1] - t[0]:.2f} s ({b - a} setpoints at "
+        print(f"{Path(path).name}: {doc.get('segment', 'segment')} of {t[-1] - t[0]:.2f} s "
+              f"({b - a} setpoints at "
               f"{period * 1e3:.0f} ms): peak share of the limits |v| {peaks['velocity']:.3f} "
               f"|a| {peaks['accel']:.3f} |jerk| {peaks['jerk']:.3f}; first setpoint (the drives' "
               f"position) vs the plan's start: {step * 1e3:.1f} µm")

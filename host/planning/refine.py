@@ -30,7 +30,7 @@ REFINE_SAMPLES_PER_SPAN = 29
 """Grid of the refinement's cost: 4·7 + 1 samples per span contain the optimiser's 8 (so a
 shape tight here is feasible there); the 1 ms check verifies the result anyway."""
 REFINE_MAX_EVALUATIONS = 1200
-"""Nelder–Mead's budget: about 1 s here at load 2 (3000 gained 0.1-0.3 % in time for three times the wall)."""
+"""Nelder–Mead's budget: about 1.8 CPU s (3,000 gained 0.1–0.3 % of time for 2.5 × the cost)."""
 
 
 def _decision(evaluator: Evaluator, z: np.ndarray) -> np.ndarray:
