@@ -2,14 +2,16 @@
 anything moves and without writing any output: each kind x each case, as the CLI runs.
 
 The kinds: scenario, mechanism, machine, virtual drives (embedded, and the drives' own
-process), measurement, study, and a measurement's tracker point list. Wall time is that of the
-one command (Python start-up included), bounded generously for a loaded 2-core machine and
-printed (``pytest -s``) so that the numbers can be read.
+process), measurement, study, and a measurement's tracker point list. What is bounded is the
+CPU time the one command used (Python start-up included): an expanded alias bomb or a parse of
+a huge file costs CPU whatever else runs, while a busy machine only delays the command. A
+hang (a FIFO read) is caught by the wall-clock timeout. Both are printed (``pytest -s``).
 """
 
 from __future__ import annotations
 
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -23,7 +25,8 @@ import pytest
 from hostile import YAML_CASES, Valid, write_case
 
 DOCKCTL = str(Path(sys.executable).with_name("dockctl"))
-WALL_BOUND_S = 5.0  # an input check: about 1 s when quiet, generous for a loaded machine
+CPU_BOUND_S = 3.0  # an input check: 0.8-1.0 s of CPU, most of it the CLI's own start-up
+HANG_TIMEOUT_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -65,23 +68,31 @@ def workdir(tmp_path: Path) -> Path:
     return tmp_path
 
 
+def _cpu_of_children_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def _run(argv: list[str], cwd: Path) -> tuple[subprocess.CompletedProcess, float]:
-    start = time.monotonic()
+    """Run one command; its CPU seconds (the children's rusage across the run)."""
+    start_cpu, start_wall = _cpu_of_children_s(), time.monotonic()
     proc = subprocess.run([DOCKCTL, *argv], cwd=cwd, capture_output=True, text=True,
-                          timeout=60, stdin=subprocess.DEVNULL)
-    return proc, time.monotonic() - start
+                          timeout=HANG_TIMEOUT_S, stdin=subprocess.DEVNULL)
+    cpu_s = _cpu_of_children_s() - start_cpu
+    print(f"\n{cpu_s:.2f} s CPU, {time.monotonic() - start_wall:.2f} s wall", end="")
+    return proc, cpu_s
 
 
-def _check_refusal(proc, wall_s: float, shown: Path, line: int | None, fragment: str,
+def _check_refusal(proc, cpu_s: float, shown: Path, line: int | None, fragment: str,
                    cwd: Path, before: set[str]) -> None:
     err = proc.stderr.strip()
-    print(f"\n{wall_s:.2f} s (load {os.getloadavg()[0]:.1f}): {err}")
+    print(f" (load {os.getloadavg()[0]:.1f}): {err}")
     assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
     where = f"{shown}:{line}:" if line is not None else f"{shown}:"
     assert where in err, (where, err)
     assert fragment in err, (fragment, err)
-    assert wall_s < WALL_BOUND_S, f"{wall_s:.2f} s"
+    assert cpu_s < CPU_BOUND_S, f"{cpu_s:.2f} s of CPU"
     assert proc.stdout == ""
     written = {str(p.relative_to(cwd)) for p in cwd.rglob("*") if p.is_file()} - before
     assert not written, f"output written: {written}"
@@ -96,8 +107,8 @@ def test_hostile_file_refused(kind: Kind, case: str, workdir: Path) -> None:
     shown, line, fragment = write_case(case, valid, target)
     before = {str(p.relative_to(workdir)) for p in workdir.rglob("*") if p.is_file()}
     argv = [a.replace("{file}", str(shown)) for a in kind.argv]
-    proc, wall_s = _run(argv, workdir)
-    _check_refusal(proc, wall_s, shown, line, fragment, workdir, before)
+    proc, cpu_s = _run(argv, workdir)
+    _check_refusal(proc, cpu_s, shown, line, fragment, workdir, before)
 
 
 POINT_LIST = "measurements/demo-tracker-export.csv"
@@ -146,5 +157,5 @@ def test_hostile_point_list_refused(case: str, workdir: Path) -> None:
             yaml_path.write_text(yaml_path.read_text(encoding="utf-8").replace(
                 "demo-tracker-export.csv", "/dev/zero"), encoding="utf-8")
     before = {str(p.relative_to(workdir)) for p in workdir.rglob("*") if p.is_file()}
-    proc, wall_s = _run(["fit", str(yaml_path)], workdir)
-    _check_refusal(proc, wall_s, shown, line, fragment, workdir, before)
+    proc, cpu_s = _run(["fit", str(yaml_path)], workdir)
+    _check_refusal(proc, cpu_s, shown, line, fragment, workdir, before)

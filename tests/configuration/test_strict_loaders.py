@@ -25,15 +25,15 @@ LOADERS = {"host": (load_yaml_mapping, HostConfigError),
 def test_hostile_case_refused(loader: str, case: str, tmp_path: Path) -> None:
     load, error = LOADERS[loader]
     shown, line, fragment = write_case(case, VALID, tmp_path / "f.yaml")
-    start = time.monotonic()
+    start = time.process_time()  # CPU, not wall: a loaded machine delays, it does not add work
     with pytest.raises(error) as info:
         load(shown)
-    elapsed = time.monotonic() - start
+    elapsed = time.process_time() - start
     message = str(info.value)
     assert "\n" not in message
     assert (f"{shown}:{line}:" if line is not None else f"{shown}:") in message, message
     assert fragment in message, message
-    assert elapsed < 1.0, f"{elapsed:.2f} s"
+    assert elapsed < 1.0, f"{elapsed:.2f} s of CPU"
 
 
 @pytest.mark.parametrize("loader", LOADERS)
