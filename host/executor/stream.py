@@ -89,8 +89,7 @@ class Stream:
 
     Raises:
         InputError: the profile is malformed.
-        MotionAborted: it does not start smoothly from the measured joints
-            (:func:`~dockctl.host.executor.start_check.check_stream_start`).
+        MotionAborted: it would not start smoothly from the measured joints (start_check).
     """
 
     def __init__(self, axes: Axes, mech: Mechanism, safety: Safety, monitor: FeedbackMonitor,
@@ -100,8 +99,7 @@ class Stream:
         self.axes, self.mech, self.safety = axes, mech, safety
         self.monitor, self.watchdog, self.recorder = monitor, watchdog, recorder
         self.settings = settings = axes.settings
-        measured = np.asarray(axes.positions())
-        self.sp = _checked_profile(setpoints)
+        measured, self.sp = np.asarray(axes.positions()), _checked_profile(setpoints)
         # no step, ever: the measured joints rigid, slot 0 where they stand, every limit held
         self.start_check = check_stream_start(mech, measured, self.sp, settings.stream_period_s,
                                               monitor.limits.rigid_tolerance_mm)
@@ -282,8 +280,7 @@ def _checked_profile(setpoints) -> np.ndarray:
     """The profile as a float array (a copy), checked to be finite rows of eight joints.
 
     Raises:
-        InputError: malformed.
-    """
+        InputError: malformed."""
     sp = np.array(setpoints, dtype=float)
     if sp.ndim != 2 or sp.shape[1] != 8 or len(sp) < 2 or not np.isfinite(sp).all():
         raise InputError("profile must be at least 2 finite rows of 8 joint positions")
