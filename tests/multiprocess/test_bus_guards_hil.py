@@ -102,30 +102,38 @@ def _during_jog(homed, out, name: str, hostile) -> tuple[int, str, object]:
 
 
 # ---- no step, ever ----------------------------------------------------------------------------
+def _line_with(stderr: str, words: str) -> str:
+    """The ``dockctl …:`` line of stderr that holds ``words`` ('' if none)."""
+    found = [ln for ln in stderr.splitlines() if ln.startswith("dockctl") and words in ln]
+    return found[-1] if found else ""
+
+
 @pytest.mark.parametrize("counts, words", [(1500, "starts away from the measured joints"),
                                            (3000, "no rigid segment")])
 def test_a_glitched_idle_joint_refuses_the_next_dock_before_anything_moves(
         homed, mech, module_dir, counts, words):
     prepare(homed, module_dir, f"glitch{counts}")
     assert sdo_download(homed.port, 1, FAULT_INJECTION, GLITCH_SUB, counts, 4)
-    before = joints_now(homed.port)
-    goal = far_goal(mech, before, (10.0, 4.0, 2.0))
-    rec = module_dir / f"glitch{counts}.mcap"
-    r = run_dockctl(["dock", "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(homed.port),
-                     "--record", str(rec)], module_dir, f"glitch{counts}-dock", 120)
-    after = joints_now(homed.port)
+    try:
+        before = joints_now(homed.port)
+        goal = far_goal(mech, before, (10.0, 4.0, 2.0))
+        rec = module_dir / f"glitch{counts}.mcap"
+        r = run_dockctl(["dock", "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(homed.port),
+                         "--record", str(rec)], module_dir, f"glitch{counts}-dock", 120)
+        after = joints_now(homed.port)
+    finally:  # the advice, which later tests rely on: re-home the pair
+        home = run_dockctl(["home", "--joints", "J1,J5", *bus_args(homed.port), "--record",
+                            str(module_dir / f"glitch{counts}-rehome.mcap")], module_dir,
+                           f"glitch{counts}-rehome", 120)
     assert r.rc == 3, r.stderr + r.diagnosis
-    last = r.stderr.strip().splitlines()[-2]
-    assert words in last and "dockctl home --joints J1,J5" in last, last
+    line = _line_with(r.stderr, words)
+    assert line and "dockctl home --joints J1,J5" in line, r.stderr
     assert "Traceback" not in r.stderr
     assert np.abs(after - before)[LINEAR].max() <= STILL_MM, f"moved: {before} -> {after}"
     recording = read_recording(rec)
     assert not [e for e in recording.events if e.reason == "stream start"], "a stream started"
     assert not [e for e in recording.events if e.kind == "estop"], "refused, not e-stopped"
     # the advice works: the re-homed pair docks
-    home = run_dockctl(["home", "--joints", "J1,J5", *bus_args(homed.port), "--record",
-                        str(module_dir / f"glitch{counts}-rehome.mcap")], module_dir,
-                       f"glitch{counts}-rehome", 120)
     assert home.rc == 0, home.stderr + home.diagnosis
     again = run_dockctl(["dock", "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(homed.port),
                          "--record", str(module_dir / f"glitch{counts}-dock2.mcap")],
@@ -191,7 +199,7 @@ def test_a_quick_stop_from_another_process_travels_no_further_than_braking_allow
           f"frame (braking at {QUICK_STOP_DECEL_MM_S2:g} mm/s² allows {allowed:.3f} mm) "
           f"{b.diagnosis()}")
     assert travel <= allowed, f"travelled {travel:.3f} mm, braking allows {allowed:.3f} mm"
-    assert "e-stop on the bus" in err.strip().splitlines()[-2]
+    assert _line_with(err, "e-stop on the bus"), err
 
 
 def joints_now_after_reset(axes, out) -> np.ndarray:
@@ -206,8 +214,7 @@ def test_an_emcy_whose_bytes_are_not_a_kyct_statusword_trips(homed, module_dir):
     rc, err, rec = _during_jog(homed, module_dir, "emcy-foreign",
                                lambda port: _send(port, 0x081, frame))
     assert rc == 3, err
-    last = err.strip().splitlines()[-2]
-    assert "J1" in last and "0x4310" in last, last
+    assert "J1" in _line_with(err, "0x4310"), err
     assert [e for e in rec.events if e.kind == "fault" and "0x4310" in e.reason]
 
 
@@ -250,8 +257,7 @@ def _forge_j1_feedback(port: int, seconds: float = 1.0) -> None:
 def test_a_second_transmitter_trips_naming_the_frames(homed, module_dir, name, hostile, words):
     rc, err, rec = _during_jog(homed, module_dir, f"second-{name}", hostile)
     assert rc == 3, err
-    last = err.strip().splitlines()[-2]
-    assert words in last and " at " in last, last
+    assert " at " in _line_with(err, words), err
     assert "Traceback" not in err
     assert [e for e in rec.events if e.kind == "estop" and words in e.reason]
 
@@ -275,8 +281,7 @@ def test_a_crafted_recording_is_refused_before_homing_and_nothing_moves(
                      "--record", str(out)], module_dir, f"replay-{name}", 60)
     after = joints_now(homed.port)
     assert r.rc == 2, r.stderr + r.diagnosis
-    last = r.stderr.strip().splitlines()[-1]
-    assert words in last and "Traceback" not in r.stderr, last
+    assert _line_with(r.stderr, words) and "Traceback" not in r.stderr, r.stderr
     assert np.abs(after - before)[LINEAR].max() <= STILL_MM, f"moved: {before} -> {after}"
     assert not out.exists(), "a refused replay left a recording"
     assert r.wall_s < 15.0, f"refused only after {r.wall_s:.1f} s (homing?)"
