@@ -133,8 +133,10 @@ def test_a_glitched_idle_joint_refuses_the_next_dock_before_anything_moves(
     recording = read_recording(rec)
     assert not [e for e in recording.events if e.reason == "stream start"], "a stream started"
     assert not [e for e in recording.events if e.kind == "estop"], "refused, not e-stopped"
-    # the advice works: the re-homed pair docks
+    # the advice works: the re-homed pair docks (after the held lifts' report of the home
+    # command's heartbeat ending, 250 ms after it, so that it cannot land inside this dock)
     assert home.rc == 0, home.stderr + home.diagnosis
+    time.sleep(1.0)
     again = run_dockctl(["dock", "--goal", goal_arg(goal), *PLAN_FAST, *bus_args(homed.port),
                          "--record", str(module_dir / f"glitch{counts}-dock2.mcap")],
                         module_dir, f"glitch{counts}-dock2", 120)
