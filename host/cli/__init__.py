@@ -22,6 +22,7 @@ import importlib
 import logging
 import signal
 import sys
+import threading
 from importlib.metadata import PackageNotFoundError, entry_points, version
 
 from dockctl.host.configuration.files import forget_resolved_configs, resolved_configs_line
@@ -123,7 +124,11 @@ def _interrupt(signum: int, frame) -> None:  # noqa: ARG001
 def _install_stop_signals() -> None:
     """SIGINT and SIGTERM raise KeyboardInterrupt (a motion's E-STOP), however the process was
     started: a shell starts a script's background job with SIGINT ignored, and Python keeps an
-    ignored SIGINT ignored unless a handler is installed explicitly."""
+    ignored SIGINT ignored unless a handler is installed explicitly. Only the main thread may
+    install handlers (and only it receives signals): a caller that runs ``main`` in another
+    thread (an embedding program, a test) keeps its own."""
+    if threading.current_thread() is not threading.main_thread():
+        return
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _interrupt)
 
