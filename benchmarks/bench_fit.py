@@ -31,6 +31,7 @@ from dockctl.host.fitting import AlignSettings, FitOptions, align, fit_measureme
 from dockctl.host.fitting import load_measurement
 from dockctl.host.fitting.rigid import pose_difference
 from dockctl.host.planning import load_mechanism, load_scenario
+from dockctl.protocol.joints import POSE_AXES
 from dockctl.virtual_axes.tracker import TrackerConfig, write_measurement
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,7 +39,7 @@ SCENARIO = load_scenario(ROOT / "configs" / "scenarios" / "demo.yaml")
 START = SCENARIO.start_pose.as_array()
 GOAL = SCENARIO.goal_pose.as_array()
 MECH = load_mechanism()
-FIELDS = ("x", "y", "z", "alpha", "beta", "gamma")
+FIELDS = POSE_AXES
 FIXED_15UM = replace(TrackerConfig(), noise_um=15.0, noise_per_m_um=0.0, stated_fixed_um=15.0,
                      stated_per_m_um=0.0, write_reference_points=False)
 

@@ -10,9 +10,9 @@ zero_pose:                 # segment centre, level
   x_mm: 478.0
   y_mm: 143.0
   z_mm: 1215.0
-  alpha_deg: 0.0
-  beta_deg: 0.0
-  gamma_deg: 0.0
+  yaw_deg: 0.0
+  pitch_deg: 0.0
+  roll_deg: 0.0
 joints:                    # Table 4: ±100 mm, ±50 mm, ±50 mm, ±10°; |v|<=20, |a|<=11, |jerk|<=9
   - {name: J1, axis: x, half_stroke_mm: 100.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}
   - {name: J2, axis: y, half_stroke_mm: 50.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}

@@ -14,11 +14,13 @@ J5..J8    4..7   5..8     as J1..J4             1      J1..J4
 ========  =====  =======  ======  ====  =======  =====  =====  ====================
 
 Node ids are the defaults (a configuration may assign others, docs/protocol.md §1). The pose
-of the segment has one vocabulary, :data:`POSE_FIELDS`.
+of the segment has one vocabulary, :data:`POSE_TABLE` (x, y, z mm; yaw, pitch, roll deg):
+:data:`POSE_FIELDS`, :data:`POSE_AXES` and :data:`RENAMED_POSE_KEYS` derive from it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from dockctl.protocol import objects as od
@@ -28,8 +30,52 @@ from dockctl.protocol.scaling import KYCT125_SCALING, KYCT140_SCALING, AxisKind,
 #: (value = 0x2030:08), so a joint's kind and its scaling's kind are one fact.
 JointKind = AxisKind
 
-#: The six pose fields of the segment (centre position, then yaw/pitch/roll), mm and degrees.
-POSE_FIELDS: tuple[str, ...] = ("x_mm", "y_mm", "z_mm", "yaw_deg", "pitch_deg", "roll_deg")
+@dataclass(frozen=True)
+class PoseField:
+    """One of the six numbers of the segment pose.
+
+    Attributes:
+        name: the key wherever a pose meets a user or a file (``"yaw_deg"``).
+        axis: the bare name (``"yaw"``): the ``jog`` axis, CSV column stems.
+        unit: ``"mm"`` or ``"deg"``.
+        meaning: what the number is, in words (schemas, help texts).
+        former: the key older files used for it (``"alpha_deg"``), or None; a file that still
+            spells it is refused with one line naming ``name``.
+    """
+
+    name: str
+    axis: str
+    unit: str
+    meaning: str
+    former: str | None = None
+
+
+#: The pose of the segment, defined once: centre position (mm) then attitude (deg), composed
+#: R = Rz(yaw)·Ry(pitch)·Rx(roll), segment -> world (docs/kinematics.md).
+POSE_TABLE: tuple[PoseField, ...] = (
+    PoseField("x_mm", "x", "mm", "segment centre x (mm), docking direction"),
+    PoseField("y_mm", "y", "mm", "segment centre y (mm), lateral"),
+    PoseField("z_mm", "z", "mm", "segment centre z (mm), up"),
+    PoseField("yaw_deg", "yaw", "deg", "rotation about z (deg)", former="alpha_deg"),
+    PoseField("pitch_deg", "pitch", "deg", "rotation about y (deg)", former="beta_deg"),
+    PoseField("roll_deg", "roll", "deg", "rotation about x (deg)", former="gamma_deg"),
+)
+
+#: The six pose keys in pose order: ``("x_mm", "y_mm", "z_mm", "yaw_deg", "pitch_deg",
+#: "roll_deg")``.
+POSE_FIELDS: tuple[str, ...] = tuple(f.name for f in POSE_TABLE)
+#: The six bare pose axes in pose order (``"x"`` … ``"roll"``).
+POSE_AXES: tuple[str, ...] = tuple(f.axis for f in POSE_TABLE)
+#: Former pose key -> its key now (``"alpha_deg"`` -> ``"yaw_deg"``).
+RENAMED_POSE_KEYS: dict[str, str] = {f.former: f.name for f in POSE_TABLE if f.former}
+
+
+def renamed_pose_key(keys: Iterable[object]) -> tuple[str, str] | None:
+    """The first former pose key among ``keys`` and its key now, or None."""
+    for key in keys:
+        if key in RENAMED_POSE_KEYS:
+            return key, RENAMED_POSE_KEYS[key]
+    return None
 
 #: The joint axes in stage order.
 AXES: tuple[str, ...] = ("x", "y", "z", "roll")
@@ -158,10 +204,15 @@ __all__ = [
     "JOINTS_PER_STAGE",
     "JOINT_NAMES",
     "JOINT_UNITS",
+    "POSE_AXES",
     "POSE_FIELDS",
+    "POSE_TABLE",
     "PRODUCT_NAME",
+    "RENAMED_POSE_KEYS",
     "Identity",
     "Joint",
     "JointKind",
+    "PoseField",
     "joint",
+    "renamed_pose_key",
 ]

@@ -7,7 +7,7 @@ docs/fitting.md, with seeded noise ``(noise_um + noise_per_m_um · distance)`` p
 per-axis scale error of the instrument and an optional bumped target.
 
 ``virtual_axes`` may not import ``host``, so the pose -> rotation convention
-(``R = Rz(alpha) Ry(beta) Rx(gamma)``, docs/kinematics.md) is written out again here;
+(``R = Rz(yaw) Ry(pitch) Rx(roll)``, docs/kinematics.md) is written out again here;
 tests/fitting checks that it agrees with the host's.
 
     python -m dockctl.virtual_axes.tracker --true-pose 500.19,158.33,1220,1.5,1.15,2.3 \\
@@ -33,15 +33,15 @@ from dockctl.virtual_axes.errors import ConfigError
 FORMAT = "dockctl.measurement/1"
 
 
-def rotation_matrix(alpha_deg: float, beta_deg: float, gamma_deg: float) -> np.ndarray:
-    """R = Rz(alpha) Ry(beta) Rx(gamma), segment -> world (docs/kinematics.md), (3, 3)."""
-    a_rad, b_rad, g_rad = (math.radians(v) for v in (alpha_deg, beta_deg, gamma_deg))
-    ca, sa, cb, sb = math.cos(a_rad), math.sin(a_rad), math.cos(b_rad), math.sin(b_rad)
-    cg, sg = math.cos(g_rad), math.sin(g_rad)
+def rotation_matrix(yaw_deg: float, pitch_deg: float, roll_deg: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll), segment -> world (docs/kinematics.md), (3, 3)."""
+    y_rad, p_rad, r_rad = (math.radians(v) for v in (yaw_deg, pitch_deg, roll_deg))
+    cy, sy, cp, sp = math.cos(y_rad), math.sin(y_rad), math.cos(p_rad), math.sin(p_rad)
+    cr, sr = math.cos(r_rad), math.sin(r_rad)
     return np.array([
-        [ca * cb, ca * sb * sg - sa * cg, ca * sb * cg + sa * sg],
-        [sa * cb, sa * sb * sg + ca * cg, sa * sb * cg - ca * sg],
-        [-sb, cb * sg, cb * cg],
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
     ])
 
 
@@ -137,7 +137,7 @@ def measure(config: TrackerConfig, true_pose: tuple[float, ...], seed: int = 0) 
 
     Args:
         config: the virtual cell.
-        true_pose: the moving segment's true pose, [x, y, z mm, alpha, beta, gamma deg].
+        true_pose: the moving segment's true pose, [x, y, z mm, yaw, pitch, roll deg].
         seed: seeds the noise.
     """
     rng = np.random.default_rng(seed)
@@ -196,7 +196,7 @@ def _parse_pose(text: str) -> tuple[float, ...]:
     except ValueError:
         raise ConfigError(f"--true-pose: not numbers: {text!r}") from None
     if len(values) != 6 or not all(math.isfinite(v) for v in values):
-        raise ConfigError(f"--true-pose: expected 6 finite numbers x,y,z,alpha,beta,gamma, "
+        raise ConfigError(f"--true-pose: expected 6 finite numbers x,y,z,yaw,pitch,roll, "
                           f"got {text!r}")
     return values
 
@@ -207,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m dockctl.virtual_axes.tracker",
                                      description=__doc__.splitlines()[0])
-    parser.add_argument("--true-pose", required=True, metavar="X,Y,Z,A,B,G",
+    parser.add_argument("--true-pose", required=True, metavar="X,Y,Z,YAW,PITCH,ROLL",
                         help="true pose of the moving segment, mm and deg")
     parser.add_argument("--out", required=True, metavar="FILE", help="measurement file to write")
     parser.add_argument("--config", metavar="YAML", help="tracker configuration (default: demo)")

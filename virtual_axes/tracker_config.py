@@ -1,7 +1,9 @@
 """The virtual tracker's YAML configuration: the keys of :class:`TrackerConfig`, all optional.
 
 Every key overrides the built-in demo cell; unknown keys, wrong shapes and values that are not
-finite numbers are refused naming the key (virtual_axes' own ConfigError).
+finite numbers are refused naming the key (virtual_axes' own ConfigError). A pose
+(``instrument_pose``, ``mating_pose``, ``contact_pose``) is six numbers in the order of
+``protocol.joints.POSE_FIELDS``: x, y, z mm, yaw, pitch, roll deg.
 """
 
 from __future__ import annotations

@@ -12,9 +12,9 @@ zero_pose:                 # the docking target P_fin (section 3.2), where an in
   x_mm: 455.40
   y_mm: 128.25
   z_mm: 1210.0
-  alpha_deg: 0.31
-  beta_deg: 6.10
-  gamma_deg: 7.9
+  yaw_deg: 0.31
+  pitch_deg: 6.10      # frame: paper, so the paper's P1 P2 P3 α β γ in key order (ours: pitch = -β)
+  roll_deg: 7.9
 joints:                    # section 2.3.2: |q1|<=100, |q2|<=200, |q3|<=100 mm, |q4|<=20°; |v|<=20, |a|<=11, |jerk|<=9
   - {name: J1, axis: x, half_stroke_mm: 100.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}
   - {name: J2, axis: y, half_stroke_mm: 200.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}

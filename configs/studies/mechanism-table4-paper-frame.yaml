@@ -14,9 +14,9 @@ zero_pose:                 # midpoint of the paper P_ini and P_fin (section 3.2)
   x_mm: 477.795
   y_mm: 143.29
   z_mm: 1215.0
-  alpha_deg: 1.11
-  beta_deg: 3.625
-  gamma_deg: 5.1
+  yaw_deg: 1.11
+  pitch_deg: 3.625      # frame: paper, so the paper's P1 P2 P3 α β γ in key order (ours: pitch = -β)
+  roll_deg: 5.1
 joints:                    # Table 4: ±100 mm, ±50 mm, ±50 mm, ±10°; |v|<=20, |a|<=11, |jerk|<=9
   - {name: J1, axis: x, half_stroke_mm: 100.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}
   - {name: J2, axis: y, half_stroke_mm: 50.0, max_velocity_mm_s: 20.0, max_accel_mm_s2: 11.0, max_jerk_mm_s3: 9.0}

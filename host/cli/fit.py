@@ -81,7 +81,7 @@ def run_fit(args: argparse.Namespace) -> int:
     print(f"contact pose  [{_fmt_pose(result.contact_pose.as_array())}]  "
           f"(standoff {result.standoff_mm:g} mm along the segment axis)")
     seed_from = "from the file's content" if result.seed_from_content else "given"
-    print("  (x, y, z mm, alpha, beta, gamma deg; ± is the Monte Carlo 1 sigma over "
+    print("  (x, y, z mm, yaw, pitch, roll deg; ± is the Monte Carlo 1 sigma over "
           f"{result.trials} trials, seed {result.seed} {seed_from})")
     for group in (result.reference, result.mating, result.moving):
         if group is None:

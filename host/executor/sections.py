@@ -144,7 +144,7 @@ def _park_pose(h: Section) -> tuple[float, ...] | None:
     if not (isinstance(raw, list) and len(raw) == 6 and all(
             isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
             for v in raw)):
-        raise h.error("park_pose", "needs 6 finite numbers [x, y, z mm, α, β, γ deg]")
+        raise h.error("park_pose", "needs 6 finite numbers [x, y, z mm, yaw, pitch, roll deg]")
     return tuple(float(v) for v in raw)
 
 
@@ -155,7 +155,7 @@ class HomingSection:
     Attributes:
         sequence: groups of joint indices (0..7) homed together, in order.
         joints: per joint.
-        park_pose: [x, y, z mm, α, β, γ deg] after homing; None = the mechanism's zero pose
+        park_pose: [x, y, z mm, yaw, pitch, roll deg] after homing; None = the mechanism's zero pose
             (every joint at mid-stroke).
     """
 

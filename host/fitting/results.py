@@ -61,7 +61,7 @@ class GroupFit:
     Attributes:
         group: ``reference``, ``mating`` or ``moving``.
         pose: the group's frame in the world frame (for ``reference``: the instrument frame),
-            six numbers [x, y, z mm, alpha, beta, gamma deg]: an instrument frame may be
+            six numbers [x, y, z mm, yaw, pitch, roll deg]: an instrument frame may be
             pitched ±90°, which a segment Pose refuses as singular.
         residuals: one per usable point.
         rms_mm, max_mm: RMS and largest residual, mm.

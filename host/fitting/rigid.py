@@ -1,7 +1,7 @@
 """Rigid transforms in the pose convention, and weighted least-squares rigid fits.
 
 A :class:`Transform` maps frame A into frame B: ``p_B = R p_A + t``. Its pose is
-``[t_x, t_y, t_z mm, alpha, beta, gamma deg]`` with ``R = Rz(alpha) Ry(beta) Rx(gamma)``, the
+``[t_x, t_y, t_z mm, yaw, pitch, roll deg]`` with ``R = Rz(yaw) Ry(pitch) Rx(roll)``, the
 convention of :class:`dockctl.host.planning.pose.Pose` (docs/kinematics.md); scipy spells this
 product as the intrinsic sequence ``"ZYX"``.
 """
@@ -19,7 +19,7 @@ from dockctl.host.planning.pose import Pose
 from scipy.spatial.transform import Rotation
 
 EULER_SEQUENCE = "ZYX"
-"""scipy's name of R = Rz(alpha) Ry(beta) Rx(gamma) (intrinsic z, then y', then x'')."""
+"""scipy's name of R = Rz(yaw) Ry(pitch) Rx(roll) (intrinsic z, then y', then x'')."""
 
 MIN_SPREAD_RATIO = 0.02
 """Points whose spread off their best-fit line is below this fraction of their length are
@@ -49,14 +49,14 @@ class Transform:
         return cls(rotation, np.array(values[:3], dtype=float))
 
     def pose_array(self) -> np.ndarray:
-        """[x, y, z mm, alpha, beta, gamma deg] of this transform, shape (6,)."""
+        """[x, y, z mm, yaw, pitch, roll deg] of this transform, shape (6,)."""
         with warnings.catch_warnings():  # gimbal lock is refused by Pose, not warned about
             warnings.simplefilter("ignore", UserWarning)
             angles_deg = self.rotation.as_euler(EULER_SEQUENCE, degrees=True)
         return np.concatenate([self.translation_mm, angles_deg])
 
     def pose(self) -> Pose:
-        """This transform as a Pose (InputError near beta = ±90°)."""
+        """This transform as a Pose (InputError near pitch = ±90°)."""
         return Pose.from_sequence(self.pose_array().tolist())
 
     def apply(self, points_mm: np.ndarray) -> np.ndarray:

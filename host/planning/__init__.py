@@ -23,13 +23,13 @@ Usage (for the optimisers, the plan pipeline and the executor)::
 Decision vector (``ev.layout``, default n_free = 5 -> n_var = 42)::
 
     x[0 : 6*(n_free+1)]          shape increments s, row-major (increment i, coordinate
-                                 x,y,z,α,β,γ), each in [1e-3, 1]; free control point i per
+                                 x,y,z,yaw,pitch,roll), each in [1e-3, 1]; free control point i per
                                  coordinate = start + (s_0+..+s_i)/(s_0+..+s_{n_free})·(goal-start)
     x[6*(n_free+1) : 7*(n_free+1)]  time increments Δt_0..Δt_{n_free}, s, in [dt_min, t_max];
                                  T_total = ΣΔt (constrained <= t_max by G[:, 4])
 
 F columns: T_total_s (s), jerk_max (mm/s³; J4/J8 scaled by jerk-limit ratio), n_act (default
-stroke usage in [0, 1]; ``Difficulty.N_ACT_JACOBIAN`` for the paper-style 1/cos β index).
+stroke usage in [0, 1]; ``Difficulty.N_ACT_JACOBIAN`` for the paper-style 1/cos(pitch) index).
 G columns: position, velocity, accel, jerk (max ratio to limit - 1) and T_total/t_max - 1.
 """
 

@@ -2,11 +2,12 @@
 
 Model (docs/kinematics.md): the segment rests on two support points on its axis, at
 ``r_i = (x_i, 0, 0)`` in the segment frame (x_1 = -1150, x_2 = +1150 mm by default). In the world
-frame ``q_i = R r_i + T = T + x_i u`` with ``u = R e_x = (cα cβ, sα cβ, -sβ)`` and
-``R = Rz(α) Ry(β) Rx(γ)``. Stage i's three linear joints are the displacement of its support
-point from where it is at the zero pose; its roll joint is ``γ - γ_zero`` (J4 and J8 both).
+frame ``q_i = R r_i + T = T + x_i u`` with ``u = R e_x = (cos yaw cos pitch, sin yaw cos pitch,
+-sin pitch)`` and ``R = Rz(yaw) Ry(pitch) Rx(roll)``. Stage i's three linear joints are the
+displacement of its support point from where it is at the zero pose; its roll joint is
+``roll - roll_zero`` (J4 and J8 both).
 
-Arrays: poses ``(..., 6)`` as [x, y, z mm, α, β, γ deg]; joints ``(..., 8)`` as J1..J8 in mm
+Arrays: poses ``(..., 6)`` as [x, y, z mm, yaw, pitch, roll deg]; joints ``(..., 8)`` as J1..J8 in mm
 (J4/J8 in deg). Radians only inside, in names ending ``_rad``.
 """
 
@@ -42,10 +43,10 @@ class ForwardResult:
         return np.maximum(np.abs(self.span_error_mm), self.roll_mismatch_deg)
 
 
-def _axis_direction(alpha_rad: np.ndarray, beta_rad: np.ndarray) -> np.ndarray:
+def _axis_direction(yaw_rad: np.ndarray, pitch_rad: np.ndarray) -> np.ndarray:
     """u = R e_x, shape (..., 3)."""
-    cb = np.cos(beta_rad)
-    return np.stack([np.cos(alpha_rad) * cb, np.sin(alpha_rad) * cb, -np.sin(beta_rad)], axis=-1)
+    cp = np.cos(pitch_rad)
+    return np.stack([np.cos(yaw_rad) * cp, np.sin(yaw_rad) * cp, -np.sin(pitch_rad)], axis=-1)
 
 
 def zero_support_points_mm(mech: Mechanism) -> np.ndarray:
@@ -60,7 +61,7 @@ def inverse(mech: Mechanism, poses: np.ndarray) -> np.ndarray:
 
     Args:
         mech: the mechanism.
-        poses: (..., 6) [x, y, z mm, α, β, γ deg].
+        poses: (..., 6) [x, y, z mm, yaw, pitch, roll deg].
 
     Returns:
         (..., 8) joints J1..J8 (mm, J4/J8 deg), zero at the zero pose. No stroke check: see
@@ -69,7 +70,7 @@ def inverse(mech: Mechanism, poses: np.ndarray) -> np.ndarray:
     poses = np.asarray(poses, dtype=float)
     u = _axis_direction(poses[..., 3] * DEG, poses[..., 4] * DEG)
     q0 = zero_support_points_mm(mech)
-    roll = poses[..., 5:6] - mech.zero_pose.gamma_deg
+    roll = poses[..., 5:6] - mech.zero_pose.roll_deg
     parts = []
     for i, x in enumerate(mech.support_x_mm):
         parts += [poses[..., :3] + x * u - q0[i], roll]
@@ -80,7 +81,7 @@ def forward(mech: Mechanism, joints: np.ndarray) -> ForwardResult:
     """Pose from joint values (8 joints over-determine the 6 DOF).
 
     The axis direction comes from the two support points, the centre from their mean (exact
-    for any support positions on the axis), γ from the mean of J4 and J8.
+    for any support positions on the axis), the roll from the mean of J4 and J8.
 
     Args:
         mech: the mechanism.
@@ -99,11 +100,11 @@ def forward(mech: Mechanism, joints: np.ndarray) -> ForwardResult:
     u = d / dist[..., None]
     x1, x2 = mech.support_x_mm
     centre = 0.5 * (p1 + p2) - 0.5 * (x1 + x2) * u
-    alpha_rad = np.arctan2(u[..., 1], u[..., 0])
-    beta_rad = np.arctan2(-u[..., 2], np.hypot(u[..., 0], u[..., 1]))
-    gamma_deg = mech.zero_pose.gamma_deg + 0.5 * (joints[..., 3] + joints[..., 7])
+    yaw_rad = np.arctan2(u[..., 1], u[..., 0])
+    pitch_rad = np.arctan2(-u[..., 2], np.hypot(u[..., 0], u[..., 1]))
+    roll_deg = mech.zero_pose.roll_deg + 0.5 * (joints[..., 3] + joints[..., 7])
     poses = np.concatenate(
-        [centre, (alpha_rad / DEG)[..., None], (beta_rad / DEG)[..., None], gamma_deg[..., None]],
+        [centre, (yaw_rad / DEG)[..., None], (pitch_rad / DEG)[..., None], roll_deg[..., None]],
         axis=-1,
     )
     return ForwardResult(
@@ -116,8 +117,8 @@ def forward(mech: Mechanism, joints: np.ndarray) -> ForwardResult:
 def jacobian(mech: Mechanism, poses: np.ndarray) -> np.ndarray:
     """The IK Jacobian d(joints)/d(pose), shape (..., 8, 6).
 
-    Units: mm/mm for translation columns, mm/deg for α and β columns of linear joints, deg/deg
-    for the γ column of J4/J8.
+    Units: mm/mm for translation columns, mm/deg for the yaw and pitch columns of linear joints,
+    deg/deg for the roll column of J4/J8.
     """
     poses = np.asarray(poses, dtype=float)
     a_rad = poses[..., 3] * DEG
@@ -140,7 +141,7 @@ def scaled_jacobian(
 ) -> np.ndarray:
     """The Jacobian with angles made commensurate with lengths, (..., 8, 6), dimensionless.
 
-    Angles (pose α, β, γ and joints J4, J8) are expressed as arc lengths ``length_mm · angle_rad``
+    Angles (pose yaw, pitch, roll and joints J4, J8) are expressed as arc lengths ``length_mm · angle_rad``
     (default length: the half-span L, 1150 mm), so every entry is mm/mm.
     """
     length = mech.half_span_mm if length_mm is None else float(length_mm)
@@ -155,7 +156,7 @@ def condition_number(
 ) -> np.ndarray:
     """2-norm condition number of :func:`scaled_jacobian`, shape (...,).
 
-    For support points at ±L and length_mm = L this is exactly 1/cos β (docs/planner.md).
+    For support points at ±L and length_mm = L this is exactly 1/cos(pitch) (docs/planner.md).
     """
     s = np.linalg.svd(scaled_jacobian(mech, poses, length_mm), compute_uv=False)
     return s[..., 0] / s[..., -1]
@@ -270,7 +271,7 @@ def joint_jet_columns(mech: Mechanism, pose_cols: list[list[np.ndarray]]) -> lis
     out = []
     for k in range(4):
         pk = pose_cols[k]
-        roll = pk[5] - mech.zero_pose.gamma_deg if k == 0 else pk[5]
+        roll = pk[5] - mech.zero_pose.roll_deg if k == 0 else pk[5]
         cols: list[np.ndarray] = []
         for i, x in enumerate(mech.support_x_mm):
             for d in range(3):
@@ -296,7 +297,7 @@ def joint_jets_packed(mech: Mechanism, pose_cols: list[np.ndarray]) -> np.ndarra
     b = [pk[4] * DEG for pk in pose_cols]
     sa, ca = _sincos_jet(a)
     sb, cb = _sincos_jet(b)
-    u = (_mul_jet(ca, cb), _mul_jet(sa, cb), sb)  # u_z = -sin β: sign folded into x below
+    u = (_mul_jet(ca, cb), _mul_jet(sa, cb), sb)  # u_z = -sin(pitch): sign folded into x below
     q0 = zero_support_points_mm(mech)
     shape = pose_cols[0].shape[1:]
     out = np.empty((4, 7) + shape)
@@ -310,7 +311,7 @@ def joint_jets_packed(mech: Mechanism, pose_cols: list[np.ndarray]) -> np.ndarra
                 if k == 0:
                     dst -= q0[i, d]
         if k == 0:
-            np.subtract(pk[5], mech.zero_pose.gamma_deg, out=out[0, 3])
+            np.subtract(pk[5], mech.zero_pose.roll_deg, out=out[0, 3])
         else:
             out[k, 3] = pk[5]
     return out

@@ -17,8 +17,9 @@ from dockctl.host.configuration.files import find_config
 from dockctl.host.configuration.yaml_files import Section, load_yaml_mapping
 from dockctl.host.errors import ConfigError, InputError
 from dockctl.host.planning.frames import Frame, pose_from_frame
-from dockctl.host.planning.pose import POSE_FIELDS, Pose
+from dockctl.host.planning.pose import POSE_FIELDS, Pose, renamed_pose_message
 from dockctl.protocol.joints import JOINT_NAMES, JOINT_UNITS, JOINTS  # noqa: F401 (re-exported)
+from dockctl.protocol.joints import renamed_pose_key
 
 MECHANISM_CONFIG = "mechanism.yaml"
 """The default platform (paper Table 4 strokes), found by ``find_config``."""
@@ -111,6 +112,9 @@ class Mechanism:
 
 
 def _read_pose(sec: Section) -> Pose:
+    found = renamed_pose_key(sec.data)
+    if found is not None:  # a file written before the one vocabulary
+        raise sec.error(found[0], renamed_pose_message(sec.data))
     frame = Frame(sec.str("frame", Frame.OURS.value, choices=[f.value for f in Frame]))
     values = [
         sec.float(n, minval=-1e5, maxval=1e5)

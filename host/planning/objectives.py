@@ -10,7 +10,8 @@
   max_j |q_j(t)| / half_stroke_j, dimensionless in [0, 1] for a reachable trajectory: how close,
   on average over time, the worst joint is to the end of its stroke. Alternative
   ``n_act_jacobian``: time mean of the scaled IK Jacobian's condition number, which equals
-  1/cos β for this mechanism (docs/planner.md explains why it is not the default).
+  1/cos(pitch) for this mechanism (the paper's 1/cos β: cos β = cos(−pitch), docs/planner.md
+  explains why it is not the default).
 """
 
 from __future__ import annotations
@@ -62,14 +63,14 @@ def stroke_usage(
     return (usage * weights).sum(axis=0)
 
 
-def n_act_jacobian(beta_deg: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Paper-style difficulty: time mean of cond(scaled IK Jacobian) = 1/cos β.
+def n_act_jacobian(pitch_deg: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Paper-style difficulty: time mean of cond(scaled IK Jacobian) = 1/cos(pitch).
 
     Args:
-        beta_deg: (P, N) pitch samples, deg.
+        pitch_deg: (P, N) pitch samples, deg.
         weights: (P, N) quadrature weights, each column summing to 1.
 
     Returns:
         (N,) >= 1; 1 means an isotropic Jacobian.
     """
-    return (weights / np.cos(beta_deg * DEG)).sum(axis=0)
+    return (weights / np.cos(pitch_deg * DEG)).sum(axis=0)

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from dockctl.host.errors import InputError
 from dockctl.host.planning.pareto_csv import PARETO_CSV_FILE, write_pareto_csv
-from dockctl.host.planning.pose import POSE_FIELDS, Pose
+from dockctl.host.planning.pose import POSE_FIELDS, Pose, refuse_renamed_pose_keys
 from dockctl.protocol.joints import JOINT_NAMES, JOINT_UNITS
 
 if TYPE_CHECKING:  # the loader must stay light: no optimiser imports for load_plan
@@ -33,7 +33,9 @@ PARETO_FILE = "pareto.png"
 JOINTS_FILE = "joints.png"
 PROFILE_COLUMNS = ("t_s",) + tuple(f"{n}_{u}" for n, u in zip(JOINT_NAMES, JOINT_UNITS))
 PROFILE_HEADER = ",".join(PROFILE_COLUMNS)
-FORMAT_VERSION = 1
+#: 2: the pose keys of ``start_pose``/``goal_pose`` are ``POSE_FIELDS`` (yaw/pitch/roll); a
+#: version-1 file (alpha/beta/gamma) is refused naming the key now.
+FORMAT_VERSION = 2
 DEFAULT_PERIOD_S = 0.01
 _DECIMALS = 12
 _TIME_TOLERANCE_S = 1e-9
@@ -267,6 +269,7 @@ def load_plan(directory: str | Path) -> LoadedPlan:
     missing = [k for k in REQUIRED_KEYS if k not in doc]
     if missing:
         raise InputError(f"{plan_path}: missing key(s) {', '.join(missing)}")
+    _check_poses(doc, plan_path)
     if doc["format_version"] != FORMAT_VERSION:
         raise InputError(f"{plan_path}: format_version {doc['format_version']!r}, "
                          f"expected {FORMAT_VERSION}")
@@ -288,6 +291,22 @@ def load_plan(directory: str | Path) -> LoadedPlan:
     if expected_rows is not None and expected_rows != times.size:
         raise InputError(f"{profile_path}: {times.size} rows, plan.json says {expected_rows}")
     return LoadedPlan(directory=d, document=doc, times_s=times, joints=joints)
+
+
+def _check_poses(doc: dict[str, Any], plan_path: Path) -> None:
+    """``start_pose`` and ``goal_pose``: the six :data:`POSE_FIELDS`, each a finite number; a
+    former key (``alpha_deg``) is named with its key now."""
+    for key in ("start_pose", "goal_pose"):
+        pose = doc[key]
+        if not isinstance(pose, dict):
+            raise InputError(f"{plan_path}: {key}: expected an object of {', '.join(POSE_FIELDS)}")
+        refuse_renamed_pose_keys(pose, f"{plan_path}: {key}")
+        for name in POSE_FIELDS:
+            value = pose.get(name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise InputError(f"{plan_path}: {key}.{name}: expected a finite number, "
+                                 f"got {value!r}")
 
 
 def _read_profile(path: Path) -> tuple[np.ndarray, np.ndarray]:

@@ -5,7 +5,7 @@ Columns: ``index``, ``verified`` (1/0), ``selected`` (1/0), ``T_total_s``, ``jer
 ``n_act`` (the values reported in plan.json's ``pareto``: verified and time-stretched where
 ``verified`` is 1, the optimiser's coarse-grid values otherwise), ``time_scale`` (the stretch k
 of a verified row, empty otherwise), then the decision vector: ``s{i}_{coord}`` shape increments
-(i = 0..n_free, coord x, y, z, alpha, beta, gamma) and ``dt{i}_s`` time increments (stretched by
+(i = 0..n_free, coord the pose axes x, y, z, yaw, pitch, roll) and ``dt{i}_s`` time increments (stretched by
 ``time_scale`` where verified, so every row's vector gives that row's objectives).
 """
 
@@ -15,11 +15,13 @@ import csv
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from dockctl.protocol.joints import POSE_AXES
+
 if TYPE_CHECKING:
     from dockctl.host.planning.plan import PlanResult
 
 PARETO_CSV_FILE = "pareto.csv"
-_COORDS = ("x", "y", "z", "alpha", "beta", "gamma")
+_COORDS = POSE_AXES
 
 
 def pareto_columns(n_free: int) -> list[str]:

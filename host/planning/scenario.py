@@ -5,7 +5,7 @@ Format (YAML, mm and degrees)::
     name: demo                       # optional
     mechanism: ../mechanism.yaml     # optional, relative to this file
     frame: ours                      # optional: ours (default) or paper
-    start_pose: [500.19, 158.33, 1220.0, 1.5, 1.15, 2.3]   # x, y, z mm, α, β, γ deg
+    start_pose: [500.19, 158.33, 1220.0, 1.5, 1.15, 2.3]   # x, y, z mm, yaw, pitch, roll deg
     goal_pose:  [455.40, 128.25, 1210.0, 0.31, 2.0, 7.9]
 
 With ``frame: paper`` both poses are read in the paper's axes and angle signs (its eq. 3: first
@@ -53,7 +53,7 @@ def _pose(sec: Section, key: str, frame: Frame = Frame.OURS) -> Pose:
     values = sec.list(key)
     if len(values) != 6:
         raise sec.error(
-            key, f"expected 6 numbers [x, y, z mm, alpha, beta, gamma deg], got {len(values)}"
+            key, f"expected 6 numbers [x, y, z mm, yaw, pitch, roll deg], got {len(values)}"
         )
     for v in values:
         if isinstance(v, bool) or not isinstance(v, (int, float)):

@@ -2,8 +2,8 @@
 
 Decision vector (one row of X), for ``n_free`` free control points (default 5)::
 
-    x = [ s_0x s_0y s_0z s_0α s_0β s_0γ,  s_1x ... ,  ...  s_{n_free}γ,   Δt_0 ... Δt_{n_free} ]
-          \\________ 6 (n_free + 1) shape increments, in (0, 1] ________/   \\_ n_free+1 spans, s _/
+    x = [ s_0x s_0y s_0z s_0yaw s_0pitch s_0roll, s_1x ..., s_{n_free}roll,  Δt_0 ... Δt_{n_free} ]
+          \\_____ 6 (n_free + 1) shape increments, in (0, 1] _________/  \\_ n_free+1 spans, s _/
 
 Interval-proportional mapping (paper §2.3.1, honest reading, docs/planner.md): per pose
 coordinate d, free control point i (0-based) is

@@ -24,6 +24,14 @@ from the joint table."""
 
 STATUSWORD_FIELDS: tuple[str, ...] = tuple(f"{j}_statusword" for j in JOINT_NAMES)
 
+FORMAT_VERSION = 2
+"""The recording format, ``format_version`` of the ``dockctl`` metadata record. 2: every pose
+key in the file (``/pose/feedback``, the ``/plan`` and ``/fit`` summaries, the ``config``
+record's ``zero_pose``) is one of :data:`POSE_FIELDS`. 1 (no ``format_version``; the shipped
+``recordings/demo-dock.mcap``): the same channels and fields, except that the ``/plan`` and
+``/fit`` summaries and ``config`` spelled the angles ``alpha_deg``, ``beta_deg``, ``gamma_deg``;
+nothing that replays or compares reads those, so both are read alike."""
+
 TOPIC_PLAN = "/plan"
 TOPIC_SETPOINT = "/joints/setpoint"
 TOPIC_FEEDBACK = "/joints/feedback"

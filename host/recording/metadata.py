@@ -13,6 +13,7 @@ from typing import Any
 
 from dockctl.host import __version__
 from dockctl.host.configuration.files import resolved_configs
+from dockctl.host.recording.channels import FORMAT_VERSION
 from dockctl.host.recording.encode import dumps
 from dockctl.host.recording.errors import RecordingError
 
@@ -42,6 +43,7 @@ class RecordingMetadata:
         """The MCAP metadata records (name → string map) for this run."""
         dockctl = {
             "version": self.version,
+            "format_version": str(FORMAT_VERSION),
             "verb": self.verb,
             "command_line": shlex.join(self.command_line),
             "started_utc": started.isoformat(timespec="milliseconds").replace("+00:00", "Z"),

@@ -179,6 +179,12 @@ class Recording:
         return (self.end_time_ns - self.start_time_ns) * 1e-9
 
     @property
+    def format_version(self) -> int:
+        """The recording format (:data:`channels.FORMAT_VERSION`); 1 when the metadata does not
+        say (recordings made before the version was written)."""
+        return _format_version(self.metadata, self.path)
+
+    @property
     def config(self) -> dict[str, Any]:
         """The configuration from the metadata, JSON values decoded."""
         return {k: json.loads(v) for k, v in self.metadata.get("config", {}).items()}
@@ -245,7 +251,25 @@ def _matrix(msgs: list[dict[str, Any]], names: tuple[str, ...], dtype: type = fl
     return np.array(rows, dtype=dtype).reshape(len(msgs), len(names))
 
 
+def _format_version(metadata: Mapping[str, Mapping[str, str]], path: Path) -> int:
+    """``format_version`` of the ``dockctl`` record (1 if absent).
+
+    Raises:
+        RecordingError: not an integer, or newer than this dockctl reads (one line).
+    """
+    text = metadata.get("dockctl", {}).get("format_version", "1")
+    try:
+        version = int(text)
+    except ValueError:
+        raise RecordingError(f"{path}: format_version {text!r} is not an integer") from None
+    if not 1 <= version <= ch.FORMAT_VERSION:
+        raise RecordingError(f"{path}: recording format_version {version}; this dockctl reads "
+                             f"1..{ch.FORMAT_VERSION}")
+    return version
+
+
 def _build(path: Path, scan: RecordScan) -> Recording:
+    _format_version(scan.metadata, path)  # refused before anything is built from it
     rows = scan.rows
     plan_rows = rows[ch.TOPIC_PLAN]
     return Recording(

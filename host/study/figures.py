@@ -8,7 +8,7 @@ import numpy as np
 from dockctl.host.study.cell import Cell
 
 COLOURS = {"lcssa": "tab:blue", "ssa": "tab:orange", "nsga2": "tab:green"}
-POSE_LABELS = ("x mm", "y mm", "z mm", "α deg", "β deg", "γ deg")
+POSE_LABELS = ("x mm", "y mm", "z mm", "yaw deg", "pitch deg", "roll deg")
 
 
 def _pyplot():

@@ -19,9 +19,9 @@ import numpy as np
 from dockctl.host.study import paper_numbers as paper
 from dockctl.host.study.dock_task import dock_command
 from dockctl.host.study.docks import DOCK_SELECT, DockCell
-from dockctl.protocol.joints import JOINTS
+from dockctl.protocol.joints import JOINTS, POSE_FIELDS
 
-POSE_KEYS = ("x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg")
+POSE_KEYS = POSE_FIELDS
 JOINT_KEYS = tuple(f"{j.name}_{j.unit}" for j in JOINTS)
 
 

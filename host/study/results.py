@@ -3,7 +3,9 @@
 Each row is written with a single ``os.write`` on an ``O_APPEND`` descriptor and fsynced, so a
 crash leaves at most one torn last line, which the reader skips (no newline, or not JSON). A
 row: ``task`` (the cell's id), ``status`` (``ok`` or ``failed``), ``cell``, ``error`` (one line,
-or null), ``task_wall_s``, ``worker``, ``finished_utc`` and, when ok, ``result``.
+or null), ``task_wall_s``, ``worker``, ``finished_utc`` and, when ok, ``result``. A dock row
+whose ``final_pose_error`` spells a former pose key (``alpha_deg``) is refused with one line
+naming the key now (docs/kinematics.md).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import os
 from pathlib import Path
 
 from dockctl.host.errors import InputError
+from dockctl.host.planning.pose import refuse_renamed_pose_keys
 
 logger = logging.getLogger(__name__)
 
@@ -50,9 +53,20 @@ def read_rows(path: Path) -> list[dict]:
             rows[row["task"]] = row
         except (ValueError, KeyError, TypeError):
             logger.warning("%s:%d: skipping a garbled row", path, n)
+            continue
+        _refuse_renamed_pose_keys(row, f"{path}:{n}")
     if lines[-1].strip():
         logger.warning("%s: skipping a torn last row", path)
     return list(rows.values())
+
+
+def _refuse_renamed_pose_keys(row: dict, where: str) -> None:
+    """A dock row written before the one pose vocabulary (``final_pose_error.alpha_deg``):
+    refused naming the key now, before a study resumes or reports on it."""
+    result = row.get("result")
+    error = result.get("final_pose_error") if isinstance(result, dict) else None
+    if isinstance(error, dict):
+        refuse_renamed_pose_keys(error, f"{where}: task {row['task']}: final_pose_error")
 
 
 def drop_torn_tail(path: Path) -> None:

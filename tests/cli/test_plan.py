@@ -77,7 +77,7 @@ def test_plan_json_keys(planned: Path) -> None:
     for key in REQUIRED_KEYS:
         assert key in doc
     assert set(doc["objectives"]) == {"T_total_s", "jerk_max", "n_act"}
-    assert set(doc["start_pose"]) == {"x_mm", "y_mm", "z_mm", "alpha_deg", "beta_deg", "gamma_deg"}
+    assert set(doc["start_pose"]) == {"x_mm", "y_mm", "z_mm", "yaw_deg", "pitch_deg", "roll_deg"}
     assert list(doc["start_joints"]) == PROFILE_HEADER.split(",")[1:]
     assert doc["algorithm"] == "lcssa" and doc["seed"] == 3 and doc["population"] == 16
     assert doc["iterations"] == 6 and doc["t_max_s"] == 80.0

@@ -68,7 +68,7 @@ def test_pareto_csv_rows_match_plan_json(average: Path) -> None:
     dv = doc["decision_vector"]
     n = doc["n_free"] + 1
     shape = [float(sel[f"s{i}_{c}"]) for i in range(n)
-             for c in ("x", "y", "z", "alpha", "beta", "gamma")]
+             for c in ("x", "y", "z", "yaw", "pitch", "roll")]
     times = [float(sel[f"dt{i}_s"]) for i in range(n)]
     assert shape == dv["shape_increments"] and times == dv["time_increments_s"]
     assert abs(sum(times) - doc["objectives"]["T_total_s"]) < 1e-6

@@ -40,5 +40,5 @@ def test_fit_of_the_drives_true_pose(tmp_path: Path) -> None:
     assert abs(fk.span_error_mm) < 1.0
     fit = fit_file(measure_file(tmp_path, EXACT, pose=fk.poses))
     np.testing.assert_allclose(fit.current_pose.as_array(), fk.poses, atol=1e-4)
-    assert abs(fit.current_pose.alpha_deg) > 0.5
-    assert abs(fit.current_pose.gamma_deg - 1.5) < 1e-3  # roll = mean of J4 and J8
+    assert abs(fit.current_pose.yaw_deg) > 0.5
+    assert abs(fit.current_pose.roll_deg - 1.5) < 1e-3  # roll = mean of J4 and J8

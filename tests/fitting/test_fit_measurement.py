@@ -31,7 +31,7 @@ def test_noise_free_fit_is_exact(tmp_path: Path) -> None:
     np.testing.assert_allclose(step, 20.0 * np.array(fit.insertion_axis), atol=1e-9)
     # insertion -x: the segment travels along its own -x axis into the mating one
     u = Pose.from_sequence(GOAL)
-    assert np.dot(fit.insertion_axis, [np.cos(np.radians(u.alpha_deg)), 0.0, 0.0]) < 0
+    assert np.dot(fit.insertion_axis, [np.cos(np.radians(u.yaw_deg)), 0.0, 0.0]) < 0
 
 
 def test_noisy_fit_within_its_sigma(tmp_path: Path) -> None:
@@ -153,7 +153,7 @@ def test_to_json_is_the_whole_result() -> None:
     fit = fit_file(DEMO_MEASUREMENT, trials=20)
     doc = json.loads(json.dumps(fit.to_json(), allow_nan=False))
     assert doc["goal_pose"]["x_mm"] == fit.goal_pose.x_mm
-    assert doc["goal_sigma"]["gamma_deg"] == fit.goal_sigma[5]
+    assert doc["goal_sigma"]["roll_deg"] == fit.goal_sigma[5]
     assert [p["name"] for p in doc["moving"]["points"]] == [f"S{i}" for i in range(1, 9)]
     assert doc["reference"]["rms_mm"] == fit.reference.rms_mm
     assert doc["monte_carlo"] == {"trials": 20, "seed": content_seed(load_measurement(

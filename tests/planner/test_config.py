@@ -21,7 +21,7 @@ def test_default_mechanism(mech) -> None:
     assert mech.support_x_mm == (-1150.0, 1150.0)
     assert mech.half_span_mm == 1150.0
     z = mech.zero_pose
-    assert (z.x_mm, z.y_mm, z.z_mm, z.alpha_deg, z.beta_deg, z.gamma_deg) == (
+    assert (z.x_mm, z.y_mm, z.z_mm, z.yaw_deg, z.pitch_deg, z.roll_deg) == (
         478,
         143,
         1215,
@@ -104,9 +104,9 @@ def test_duplicate_key(tmp_path: Path) -> None:
 
 
 def test_missing_key(tmp_path: Path) -> None:
-    text = MECH_TEXT.replace("  gamma_deg: 0.0\n", "")
+    text = MECH_TEXT.replace("  roll_deg: 0.0\n", "")
     message = _one_line_error(_write(tmp_path, text))
-    assert "missing key 'gamma_deg'" in message
+    assert "missing key 'roll_deg'" in message
 
 
 def test_wrong_joint_count(tmp_path: Path) -> None:

@@ -84,7 +84,7 @@ def test_table5_planned_or_refused_naming_the_joint(mechanism: str) -> None:
 def test_paper_model_zero_pose_is_tilted() -> None:
     """No level zero pose with ±100 mm lifts reaches β = 6.10°: L·sin 6.10° = 122.2 mm per lift."""
     mech = load_mechanism(CONFIGS / "mechanism-paper-model.yaml")
-    assert mech.zero_pose.beta_deg == pytest.approx(-3.625)  # the paper's +3.625° (pitch up)
+    assert mech.zero_pose.pitch_deg == pytest.approx(-3.625)  # the paper's +3.625° (pitch up)
     goal = load_scenario(CONFIGS / "scenarios" / "paper.yaml").goal_pose.as_array()
     level = goal.copy()
     level[3:] = 0.0

@@ -70,7 +70,7 @@ def _check_dock_row(row: dict, out: Path) -> None:
     assert all(0.0 < follow[k] < (0.2 if k.endswith("deg") else 1.0) for k in follow)
     err = res["final_pose_error"]
     assert all(abs(err[k]) <= 0.05 for k in ("x_mm", "y_mm", "z_mm"))
-    assert all(abs(err[k]) <= 0.01 for k in ("alpha_deg", "beta_deg", "gamma_deg"))
+    assert all(abs(err[k]) <= 0.01 for k in ("yaw_deg", "pitch_deg", "roll_deg"))
     rec = Path(res["recording"])
     assert rec.parent == out / "recordings" and rec.name == f"{row['task']}.mcap"
     assert rec.read_bytes()[:8] == b"\x89MCAP0\r\n"
