@@ -76,29 +76,29 @@ def _panel(ax, title, vlabel, joints_v):
 
 def main() -> None:
     fig, (top, side) = plt.subplots(2, 1, figsize=(9, 8.5))
-    _panel(top, "Top view (world x-y): yaw α about z", "y", [("J1", "J2"), ("J5", "J6")])
+    _panel(top, "Top view (world x-y): yaw ψ about z", "y", [("J1", "J2"), ("J5", "J6")])
     top.text(
         0,
         -520,
-        "q_i = T + x_i·u,   u = R·e_x = (cos α cos β, sin α cos β, −sin β)",
+        "q_i = T + x_i·u,   u = R·e_x = (cos ψ cos θ, sin ψ cos θ, −sin θ)",
         ha="center",
         fontsize=9,
     )
     _panel(
         side,
-        "Side view (world x-z): pitch β about y; roll γ about x on J4 = J8",
+        "Side view (world x-z): pitch θ about y; roll φ about x on J4 = J8",
         "z",
         [("J1", "J3"), ("J5", "J7")],
     )
     side.text(
         0,
         -520,
-        "J3 ≈ Δz + L sin β,  J7 ≈ Δz − L sin β  (L = 1150 mm);  J4 = J8 = γ − γ_zero",
+        "J3 ≈ Δz + L sin θ,  J7 ≈ Δz − L sin θ  (L = 1150 mm);  J4 = J8 = φ − φ_zero",
         ha="center",
         fontsize=9,
     )
     fig.suptitle(
-        "dockctl: dual 2-PPPR mechanism, R = Rz(α)·Ry(β)·Rx(γ), mm and degrees", fontsize=12
+        "dockctl: dual 2-PPPR mechanism, R = Rz(ψ)·Ry(θ)·Rx(φ) (yaw, pitch, roll), mm and degrees", fontsize=12
     )
     fig.tight_layout()
     out = Path(__file__).with_name("kinematics.png")

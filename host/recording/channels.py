@@ -14,7 +14,7 @@ import enum
 import json
 from typing import Any
 
-from dockctl.protocol.joints import JOINT_NAMES, JOINTS, POSE_FIELDS
+from dockctl.protocol.joints import JOINT_NAMES, JOINTS, POSE_FIELDS, POSE_TABLE
 from foxglove.messages import FrameTransforms, JointStates, Log, SceneUpdate
 
 JOINT_FIELDS: tuple[str, ...] = tuple(f"{j.name}_{j.unit}" for j in JOINTS)
@@ -163,14 +163,7 @@ POSE_SCHEMA = _object(
     "Segment pose from forward kinematics of the feedback; R = Rz(yaw)·Ry(pitch)·Rx(roll)",
     {
         "host_time_s": _number("Host monotonic clock (s) of the feedback the pose comes from"),
-        **dict(zip(POSE_FIELDS, (
-            _number("Segment centre x (mm), docking direction"),
-            _number("Segment centre y (mm), lateral"),
-            _number("Segment centre z (mm), up"),
-            _number("Rotation about z (deg)"),
-            _number("Rotation about y (deg)"),
-            _number("Rotation about x (deg)"),
-        ), strict=True)),
+        **{f.name: _number(f.meaning[0].upper() + f.meaning[1:]) for f in POSE_TABLE},
         "residual_mm": _number(
             "Consistency residual of the over-determined forward kinematics (mm)"
         ),
