@@ -57,10 +57,10 @@ def parse_choice(text: str, option: str, choices: tuple[str, ...]) -> str:
 
 
 def parse_pose(text: str, what: str) -> Pose:
-    """``X,Y,Z,A,B,G`` (mm, deg) -> Pose; InputError naming ``what`` on bad input."""
+    """``X,Y,Z,YAW,PITCH,ROLL`` (mm, deg) -> Pose; InputError naming ``what`` on bad input."""
     parts = [s.strip() for s in str(text).split(",")]
     if len(parts) != 6:
-        raise InputError(f"--{what}: expected 6 comma-separated numbers X,Y,Z,A,B,G, "
+        raise InputError(f"--{what}: expected 6 comma-separated numbers X,Y,Z,YAW,PITCH,ROLL, "
                          f"got {len(parts)} in {text!r}")
     values = []
     for name, s in zip(("X", "Y", "Z", "A", "B", "G"), parts):

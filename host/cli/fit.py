@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the whole result as JSON")
     p.add_argument("--mechanism", metavar="FILE", help="mechanism YAML for the reach check "
                    "(default configs/mechanism.yaml)")
-    p.add_argument("--encoder-pose", metavar="X,Y,Z,A,B,G",
+    p.add_argument("--encoder-pose", metavar="X,Y,Z,YAW,PITCH,ROLL",
                    help="the encoders' pose (mm, deg): refuse a fit that disagrees with it")
     p.add_argument("--residual-tolerance-mm", default="0.2", metavar="MM",
                    help="refuse a target farther than this from its fit (default 0.2)")

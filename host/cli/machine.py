@@ -96,7 +96,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = subparsers.add_parser("dock", help="plan from the measured pose, stream, verify")
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--goal", metavar="X,Y,Z,A,B,G", help="goal pose, mm and deg")
+    src.add_argument("--goal", metavar="X,Y,Z,YAW,PITCH,ROLL", help="goal pose, mm and deg")
     src.add_argument("--scenario", metavar="FILE", help="scenario YAML: approach start_pose, "
                      "then dock to goal_pose")
     src.add_argument("--plan", metavar="DIR", help="a plan written by dockctl plan")

@@ -53,10 +53,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="plan a docking move (LC-SSA / SSA / NSGA-II) and write its per-axis profile",
         description="Plan a move from --start to --goal (or a --scenario file) and write "
         "DIR/profile.csv, plan.json, pareto.csv, pareto.png, joints.png atomically. Poses are "
-        "X,Y,Z,A,B,G in mm and degrees (use --start=-1,2,... for a leading minus).",
+        "X,Y,Z,YAW,PITCH,ROLL in mm and degrees (use --start=-1,2,... for a leading minus).",
     )
-    p.add_argument("--start", metavar="X,Y,Z,A,B,G", help="start pose, mm and deg")
-    p.add_argument("--goal", metavar="X,Y,Z,A,B,G", help="goal pose, mm and deg")
+    p.add_argument("--start", metavar="X,Y,Z,YAW,PITCH,ROLL", help="start pose, mm and deg")
+    p.add_argument("--goal", metavar="X,Y,Z,YAW,PITCH,ROLL", help="goal pose, mm and deg")
     p.add_argument("--scenario", metavar="FILE", help="scenario YAML (start_pose, goal_pose)")
     p.add_argument("--mechanism", metavar="FILE",
                    help="mechanism YAML (default: the scenario's, else configs/mechanism.yaml)")

@@ -19,7 +19,7 @@ def run_measure_command(command: str, out: str | Path, timeout_s: float = 120.0,
     """Run an external measurement command that writes one measurement file.
 
     ``command`` is split like a shell would (``shlex.split``, no shell runs) and every
-    ``{out}`` in it is replaced by ``out``; every ``{pose}`` by ``pose`` as ``x,y,z,a,b,g``
+    ``{out}`` in it is replaced by ``out``; every ``{pose}`` by ``pose`` as ``x,y,z,yaw,pitch,roll``
     (for the virtual tracker, which needs to be told where the segment is).
 
     Args:

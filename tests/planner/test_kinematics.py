@@ -85,7 +85,7 @@ def test_condition_number_is_one_over_cos_beta(mech, paper_mech, paper) -> None:
     p = rng.normal([478, 143, 1215, 0, 0, 0], [50, 50, 50, 10, 10, 10], size=(200, 6))
     for m in (mech, paper_mech):
         assert condition_number(m, p) == pytest.approx(1 / np.cos(np.radians(p[:, 4])), rel=1e-12)
-    # on the paper's move (β 1.15° -> 6.10°) the index barely moves
+    # on the paper's move (the paper's β 1.15° -> 6.10°) the index barely moves
     ends = np.stack([paper.start_pose.as_array(), paper.goal_pose.as_array()])
     kappa = condition_number(mech, ends)
     assert 1.0 < kappa[0] < 1.0003 and 1.005 < kappa[1] < 1.006
@@ -93,7 +93,7 @@ def test_condition_number_is_one_over_cos_beta(mech, paper_mech, paper) -> None:
 
 def test_paper_scenario_needs_109_mm_of_lift(mech, paper) -> None:
     travel = travel_mm_deg(mech, paper.start_pose.as_array(), paper.goal_pose.as_array())
-    # in our frame the paper's pitch-up is β < 0, so J3 (stage 1) drops: more than a full
+    # in our frame the paper's pitch-up is pitch < 0, so J3 (stage 1) drops: more than a full
     # ±50 mm stroke
     assert travel[2] == pytest.approx(-109.12, abs=0.01)
     assert travel[6] == pytest.approx(89.12, abs=0.01)
