@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from dockctl.protocol.joints import POSE_AXES
 from dockctl.virtual_axes.errors import ConfigError
 
 FORMAT = "dockctl.measurement/1"
@@ -196,7 +197,7 @@ def _parse_pose(text: str) -> tuple[float, ...]:
     except ValueError:
         raise ConfigError(f"--true-pose: not numbers: {text!r}") from None
     if len(values) != 6 or not all(math.isfinite(v) for v in values):
-        raise ConfigError(f"--true-pose: expected 6 finite numbers x,y,z,yaw,pitch,roll, "
+        raise ConfigError(f"--true-pose: expected 6 finite numbers {','.join(POSE_AXES)}, "
                           f"got {text!r}")
     return values
 
@@ -207,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m dockctl.virtual_axes.tracker",
                                      description=__doc__.splitlines()[0])
-    parser.add_argument("--true-pose", required=True, metavar="X,Y,Z,YAW,PITCH,ROLL",
+    parser.add_argument("--true-pose", required=True, metavar=",".join(POSE_AXES).upper(),
                         help="true pose of the moving segment, mm and deg")
     parser.add_argument("--out", required=True, metavar="FILE", help="measurement file to write")
     parser.add_argument("--config", metavar="YAML", help="tracker configuration (default: demo)")

@@ -1,6 +1,8 @@
 """The paper's pose frame and ours: one mapping, both directions (docs/kinematics.md).
 
-The paper (Liu et al. 2024, eq. 3) writes the segment centre as
+Here alone α, β, γ are the paper's angles; ours are yaw, pitch, roll (``yaw_deg`` … of
+:data:`~dockctl.host.planning.pose.POSE_FIELDS`). The paper (Liu et al. 2024, eq. 3) writes the
+segment centre as
 
     P1 = d2 − L1·sα·cβ          (d2: the lateral joint)
     P2 = d1 + h0 − L1·cα·cβ     (d1: the feed joint, along the segment)
@@ -9,12 +11,13 @@ The paper (Liu et al. 2024, eq. 3) writes the segment centre as
 so its first coordinate is lateral, its second along the segment, its third up, and the segment
 axis (from the centre towards a support point, eqs. 5–6: q_i = R r_i + T) points along
 ``(sα cβ, cα cβ, sβ)`` in (P1, P2, P3). Ours: x along the segment, y lateral, z up, axis
-``u = (cα cβ, sα cβ, −sβ)``. Equating the two axis directions component by component:
+``u = (cos yaw cos pitch, sin yaw cos pitch, −sin pitch)``. Equating the two axis directions
+component by component:
 
-    x = P2,   y = P1,   z = P3,   α = α_paper,   β = −β_paper,   γ = γ_paper
+    x = P2,   y = P1,   z = P3,   yaw = α,   pitch = −β,   roll = γ
 
 Yaw keeps its sign (both tilt the axis towards +lateral for α > 0); pitch changes sign (in the
-paper β > 0 raises the axis, in ours a right-handed turn about +y lowers +x). Roll γ is what the
+paper β > 0 raises the axis, in ours a right-handed turn about +y lowers +x). Roll is what the
 roll tables J4/J8 read in both: the paper's eqs. 3 and 5–6 do not fix a sense for it beyond
 that (its printed rotation matrix is garbled: rows of Ry·Rx·Rz permuted, det −1), so it is kept.
 

@@ -90,7 +90,7 @@ class Mechanism:
 
     @property
     def half_span_mm(self) -> float:
-        """Half the distance between the support points (the L of 1/cos β), mm."""
+        """Half the distance between the support points (the L of 1/cos(pitch)), mm."""
         return 0.5 * (self.support_x_mm[1] - self.support_x_mm[0])
 
     def limits_array(self) -> np.ndarray:
