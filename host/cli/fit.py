@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the whole result as JSON")
     p.add_argument("--mechanism", metavar="FILE", help="mechanism YAML for the reach check "
                    "(default configs/mechanism.yaml)")
-    p.add_argument("--encoder-pose", metavar="X,Y,Z,A,B,G",
+    p.add_argument("--encoder-pose", metavar="X,Y,Z,YAW,PITCH,ROLL",
                    help="the encoders' pose (mm, deg): refuse a fit that disagrees with it")
     p.add_argument("--residual-tolerance-mm", default="0.2", metavar="MM",
                    help="refuse a target farther than this from its fit (default 0.2)")
@@ -81,7 +81,7 @@ def run_fit(args: argparse.Namespace) -> int:
     print(f"contact pose  [{_fmt_pose(result.contact_pose.as_array())}]  "
           f"(standoff {result.standoff_mm:g} mm along the segment axis)")
     seed_from = "from the file's content" if result.seed_from_content else "given"
-    print("  (x, y, z mm, alpha, beta, gamma deg; ± is the Monte Carlo 1 sigma over "
+    print("  (x, y, z mm, yaw, pitch, roll deg; ± is the Monte Carlo 1 sigma over "
           f"{result.trials} trials, seed {result.seed} {seed_from})")
     for group in (result.reference, result.mating, result.moving):
         if group is None:

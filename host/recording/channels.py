@@ -14,7 +14,7 @@ import enum
 import json
 from typing import Any
 
-from dockctl.protocol.joints import JOINT_NAMES, JOINTS, POSE_FIELDS
+from dockctl.protocol.joints import JOINT_NAMES, JOINTS, POSE_FIELDS, POSE_TABLE
 from foxglove.messages import FrameTransforms, JointStates, Log, SceneUpdate
 
 JOINT_FIELDS: tuple[str, ...] = tuple(f"{j.name}_{j.unit}" for j in JOINTS)
@@ -23,6 +23,14 @@ JOINT_FIELDS: tuple[str, ...] = tuple(f"{j.name}_{j.unit}" for j in JOINTS)
 from the joint table."""
 
 STATUSWORD_FIELDS: tuple[str, ...] = tuple(f"{j}_statusword" for j in JOINT_NAMES)
+
+FORMAT_VERSION = 2
+"""The recording format, ``format_version`` of the ``dockctl`` metadata record. 2: every pose
+key in the file (``/pose/feedback``, the ``/plan`` and ``/fit`` summaries, the ``config``
+record's ``zero_pose``) is one of :data:`POSE_FIELDS`. 1 (no ``format_version``; the shipped
+``recordings/demo-dock.mcap``): the same channels and fields, except that the ``/plan`` and
+``/fit`` summaries and ``config`` spelled the angles ``alpha_deg``, ``beta_deg``, ``gamma_deg``;
+nothing that replays or compares reads those, so both are read alike."""
 
 TOPIC_PLAN = "/plan"
 TOPIC_SETPOINT = "/joints/setpoint"
@@ -155,14 +163,7 @@ POSE_SCHEMA = _object(
     "Segment pose from forward kinematics of the feedback; R = Rz(yaw)·Ry(pitch)·Rx(roll)",
     {
         "host_time_s": _number("Host monotonic clock (s) of the feedback the pose comes from"),
-        **dict(zip(POSE_FIELDS, (
-            _number("Segment centre x (mm), docking direction"),
-            _number("Segment centre y (mm), lateral"),
-            _number("Segment centre z (mm), up"),
-            _number("Rotation about z (deg)"),
-            _number("Rotation about y (deg)"),
-            _number("Rotation about x (deg)"),
-        ), strict=True)),
+        **{f.name: _number(f.meaning[0].upper() + f.meaning[1:]) for f in POSE_TABLE},
         "residual_mm": _number(
             "Consistency residual of the over-determined forward kinematics (mm)"
         ),
