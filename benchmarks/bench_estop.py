@@ -25,7 +25,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 from dockctl.host.errors import MotionAborted  # noqa: E402
 from dockctl.host.executor.config import load_machine_config  # noqa: E402
-from dockctl.host.executor.operations import home, measured_pose, pose_line_profile, run_stream  # noqa: E402
+from dockctl.host.executor.home import home  # noqa: E402
+from dockctl.host.executor.motion import measured_pose, run_stream  # noqa: E402
+from dockctl.host.executor.profiles import pose_line_profile  # noqa: E402
 from dockctl.host.executor.session import Session  # noqa: E402
 from dockctl.host.planning import Pose, load_mechanism  # noqa: E402
 from dockctl.host.transport.bus import BusConfig  # noqa: E402

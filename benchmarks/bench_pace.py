@@ -8,7 +8,7 @@ Every run is the planning pipeline ``dockctl dock`` uses, without a bus: ``plan(
 dock's budget and t_max from ``configs/machine.yaml`` ``planning`` (population 100,
 150 iterations, t_max 100 s) and its default rule ``select="margins"``; the executed trajectory
 is sampled at the stream period (``planning.stream.period_s`` = 10 ms) as the dock streams it
-(``host/executor/operations.py::sample_trajectory``), and its peak |v|, |a|, |jerk| are taken by
+(``host/executor/profiles.py::sample_trajectory``), and its peak |v|, |a|, |jerk| are taken by
 finite differences of those setpoints (with the drives holding before and after, as a recorded
 ``/joints/setpoint`` shows them), as the largest share of any joint's limit. Per move:
 
@@ -42,7 +42,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 from dockctl.host.executor.config import load_machine_config  # noqa: E402
-from dockctl.host.executor.operations import sample_trajectory  # noqa: E402
+from dockctl.host.executor.profiles import sample_trajectory  # noqa: E402
 from dockctl.host.planning import Pose, load_mechanism, load_scenario  # noqa: E402
 from dockctl.host.planning.pace import Margins  # noqa: E402
 from dockctl.host.planning.plan import plan  # noqa: E402

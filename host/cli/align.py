@@ -36,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_align(args) -> int:
     """Parse, align, print."""
     from dockctl.host.cli.machine import _configs, _open_recording, _recording, _say, _session
-    from dockctl.host.executor.fit_dock import align_measured, align_settings
+    from dockctl.host.executor.align import align_measured, align_settings
     from dockctl.host.fitting import AlignTarget
     from dockctl.host.transport.bus import bus_from_args
 

@@ -25,16 +25,11 @@ from dockctl.host.executor.dock import (
     POSE_KEYS,
     DockRequest,
     PlannerSettings,
-    bring_up,
     dock,
 )
-from dockctl.host.executor.operations import (
-    POSE_AXES,
-    home,
-    jog_joint,
-    jog_pose,
-    measured_pose,
-)
+from dockctl.host.executor.home import bring_up, home
+from dockctl.host.executor.jog import POSE_AXES, jog_joint, jog_pose
+from dockctl.host.executor.motion import measured_pose
 from dockctl.host.executor.hold import hold_summary
 from dockctl.host.executor.sections import DOCK_SELECT
 from dockctl.host.executor.session import Session

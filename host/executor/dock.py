@@ -12,30 +12,30 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
-from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 
 import numpy as np
-from dockctl.host.devices.state import MachineState
-from dockctl.host.errors import InputError, MotionAborted
-from dockctl.host.executor.operations import (
-    check_final_pose,
-    home,
-    measured_pose,
-    pose_line_profile,
-    resample_profile,
-    run_stream,
-    sample_trajectory,
+from dockctl.host.errors import InputError
+from dockctl.host.executor.dock_plan import (  # noqa: F401 (PlannerSettings: the CLI's)
+    Bar,
+    PlanFigures,
+    PlannerSettings,
+    Say,
+    _no_bar,
+    plan_move,
 )
-from dockctl.host.executor.planner_process import plan_in_subprocess
+from dockctl.host.executor.home import bring_up
+from dockctl.host.executor.motion import (
+    check_final_pose,
+    measured_pose,
+    require_homed,
+    run_stream,
+)
+from dockctl.host.executor.profiles import pose_line_profile, resample_profile, sample_trajectory
 from dockctl.host.executor.start_check import START_STEP_DEG, START_STEP_MM
 from dockctl.host.executor.session import Session
 from dockctl.host.planning import Pose
-from dockctl.host.planning.output import plan_document
-from dockctl.host.planning.pace import Margins, peak_fractions
 from dockctl.host.planning.pose import POSE_FIELDS
-from dockctl.host.planning.problem import PlannerOptions
 from dockctl.host.recording import EventKind
 from dockctl.protocol.joints import JOINTS
 
@@ -47,27 +47,6 @@ MIN_MOVE_DEG = 0.001
 POSE_KEYS = POSE_FIELDS
 #: Algorithms ``dock`` can plan with.
 ALGORITHMS = ("lcssa", "ssa", "nsga2")
-
-Say = Callable[[str], None]
-Bar = Callable[[str, float], AbstractContextManager[Callable[..., None]]]
-
-
-@contextmanager
-def _no_bar(description: str, total: float) -> Iterator[Callable[..., None]]:
-    yield lambda *a, **k: None
-
-
-@dataclass(frozen=True)
-class PlannerSettings:
-    """How ``dock`` plans (configs/machine.yaml ``planning``, overridden on the command line)."""
-
-    algorithm: str
-    population: int
-    iterations: int
-    seed: int
-    t_max_s: float
-    select: str  # "margins" (default), "average" (the paper's eq. 31) or "fastest"
-    margins: Margins = Margins()
 
 
 @dataclass(frozen=True)
@@ -87,27 +66,6 @@ class DockRequest:
     start: Pose | None = None
     plan: object | None = None
     home: bool = False
-
-
-@dataclass(frozen=True)
-class PlanFigures:
-    """The executed plan against the move's time-optimal bound (plan.json's figures)."""
-
-    bound_s: float
-    ratio: float
-    select: str
-    rule: str
-    peak_fractions: dict
-
-    @classmethod
-    def of(cls, result, select: str) -> PlanFigures:
-        rule = result.margins.describe() if result.margins is not None else select
-        return cls(bound_s=result.bound.T_bound_s, ratio=result.ratio, select=select, rule=rule,
-                   peak_fractions=peak_fractions(result.selected))
-
-    def to_json(self) -> dict:
-        return {"bound_T_s": self.bound_s, "ratio": self.ratio, "select": self.select,
-                "rule": self.rule, "peak_fraction_of_limits": dict(self.peak_fractions)}
 
 
 @dataclass(frozen=True)
@@ -150,55 +108,9 @@ def _finite_or_none(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def bring_up(session: Session, want_home: bool, say: Say = print) -> None:
-    """Connect, enable, and home if asked (always on fresh embedded drives)."""
-    session.connect()
-    session.enable()
-    if want_home or session.bus_config.embedded:
-        if session.bus_config.embedded:
-            say("embedded virtual axes: homing first (fresh drives are un-homed)")
-        home(session, None, progress=say)
-
-
-def require_homed(session: Session, verb: str) -> None:
-    """Refuse a motion on an un-homed machine, naming why.
-
-    Raises:
-        MotionAborted: not homed (with the joints or the lost-position reason).
-    """
-    if session.machine.state is MachineState.HOMED:
-        return
-    why = session.machine.position_lost or ", ".join(
-        d.joint for d in session.axes.drives if not d.homed) + " un-homed"
-    raise MotionAborted(f"{verb} refused: machine is not homed ({why}; use --home)")
-
-
 def _small(a: Pose, b: Pose) -> bool:
     d = np.abs(a.as_array() - b.as_array())
     return bool(np.all(d[:3] < MIN_MOVE_MM) and np.all(d[3:] < MIN_MOVE_DEG))
-
-
-def plan_move(session: Session, start: Pose, goal: Pose, settings: PlannerSettings,
-              select: str, what: str, say: Say = print, bar: Bar = _no_bar,
-              extra: dict | None = None):
-    """Plan ``start -> goal`` in the planner child process; record the plan (with ``extra``
-    keys added to its document); (trajectory, T)."""
-    say(f"planning {what}: {start} -> {goal} (t_max {settings.t_max_s:g} s)")
-    with bar(f"{settings.algorithm} {what}", settings.iterations) as tick:
-        result = plan_in_subprocess(start, goal, session.mech, settings.algorithm,
-                                    settings.population, settings.iterations, settings.seed,
-                                    PlannerOptions(t_max_s=settings.t_max_s), progress=tick,
-                                    select=select, margins=settings.margins)
-    point = result.selected
-    figures = PlanFigures.of(result, select)
-    say(f"{what}: {point.T_total_s:.2f} s = {figures.ratio:.3f} x the time-optimal bound "
-        f"{figures.bound_s:.2f} s; rule {select}: {figures.rule}")
-    doc = plan_document(result, session.cfg.stream.period_s, 0)
-    doc["segment"] = what
-    doc["selected_for_execution"] = select
-    doc.update(extra or {})
-    session.recorder.plan(doc)
-    return point.trajectory, point.T_total_s, figures
 
 
 def _given_plan(session: Session, current: Pose, loaded) -> tuple[np.ndarray, float]:

@@ -1,13 +1,9 @@
-"""Docking from a measurement, and the measured fine alignment, on the machine.
+"""Docking from a measurement: ``dockctl dock --goal-from FILE`` (``dock_from_fit``).
 
-``dock_from_fit``: ``dockctl dock --goal-from FILE``. The fit (host/fitting) was made and
-checked by the caller before the session opened; here, after bring-up and before any motion,
-the fitted current pose is cross-checked against the encoders' forward kinematics, the plan
-goes to the standoff pose with the planner, and a slow jerk-limited straight insertion along
-the segment axis ends at the contact pose, verified.
-
-``align_measured``: ``dockctl align --measure CMD``. Runs the measurement command, fits, and
-jogs the segment by the remaining error through the executor (host.fitting's ``align``).
+The fit (host/fitting) was made and checked by the caller before the session opened; here,
+after bring-up and before any motion, the fitted current pose is cross-checked against the
+encoders' forward kinematics, the plan goes to the standoff pose with the planner, and a slow
+jerk-limited straight insertion along the segment axis ends at the contact pose, verified.
 """
 
 from __future__ import annotations
@@ -15,42 +11,28 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from dockctl.host.executor.config import FittingSettings
-from dockctl.host.executor.dock import (
-    Bar,
-    PlannerSettings,
-    Say,
-    _no_bar,
-    _small,
-    bring_up,
-    plan_move,
-    require_homed,
-)
-from dockctl.host.executor.operations import (
+from dockctl.host.executor.dock import _small
+from dockctl.host.executor.dock_plan import Bar, PlannerSettings, Say, _no_bar, plan_move
+from dockctl.host.executor.home import bring_up
+from dockctl.host.executor.motion import (
     check_final_pose,
     measured_pose,
-    pose_line_profile,
+    require_homed,
     run_stream,
-    sample_trajectory,
 )
+from dockctl.host.executor.profiles import pose_line_profile, sample_trajectory
 from dockctl.host.executor.session import Session
 from dockctl.host.fitting import (
-    AlignmentFault,
-    AlignResult,
-    AlignSettings,
-    AlignTarget,
     DockPoses,
     FitError,
     FitOptions,
     FitResult,
-    align,
-    run_measure_command,
 )
 from dockctl.host.fitting.rigid import pose_difference
-from dockctl.host.planning import Pose, forward
+from dockctl.host.planning import Pose
 from dockctl.host.planning.mechanism import JOINT_NAMES
 from dockctl.host.planning.pose import POSE_FIELDS
 from dockctl.host.recording import EventKind
@@ -58,23 +40,14 @@ from dockctl.host.recording import EventKind
 logger = logging.getLogger(__name__)
 
 
-def fit_options(settings: FittingSettings, trials: int = 200, seed: int = 0) -> FitOptions:
-    """The fit's tolerances from configs/machine.yaml ``fitting``."""
+def fit_options(settings: FittingSettings, trials: int = 200,
+                seed: int | None = None) -> FitOptions:
+    """The fit's tolerances from configs/machine.yaml ``fitting``; the Monte Carlo seed
+    derived from the measurement's content unless given (the same file, the same 1 sigma)."""
     return FitOptions(residual_tolerance_mm=settings.residual_tolerance_mm,
                       encoder_tolerance_mm=settings.encoder_tolerance_mm,
                       encoder_tolerance_deg=settings.encoder_tolerance_deg,
                       trials=trials, seed=seed)
-
-
-def align_settings(settings: FittingSettings, max_iterations: int | None = None,
-                   target: AlignTarget = AlignTarget.CONTACT) -> AlignSettings:
-    """The alignment's tolerances and bounds from configs/machine.yaml ``fitting``."""
-    return AlignSettings(
-        tolerance_mm=settings.align_tolerance_mm, tolerance_deg=settings.align_tolerance_deg,
-        max_iterations=max_iterations or settings.align_max_iterations,
-        max_correction_mm=settings.align_max_correction_mm,
-        max_correction_deg=settings.align_max_correction_deg, target=target,
-        fit=fit_options(settings, trials=0))
 
 
 def fit_fields(fit: FitResult) -> dict[str, float | None]:
@@ -223,81 +196,3 @@ def dock_from_fit(session: Session, request: FitDockRequest, say: Say = print,
         max_following=tuple(float(v) for v in np.maximum(following, result.max_following)),
         final_pose=tuple(pose.as_array().tolist()), final_pose_error=tuple(err.tolist()),
         fit=fit.to_json())
-
-
-# ---- the measured fine alignment ------------------------------------------------------------
-def tracker_pose(session: Session) -> Pose:
-    """The pose a measurement command is told (``{pose}``): the virtual segment's TRUE pose
-    (the embedded backend's ``true_positions()`` through forward kinematics), else the
-    encoders' pose."""
-    truth = getattr(session.backend, "true_positions", None)
-    if truth is None:
-        return measured_pose(session)[0]
-    positions = truth()
-    joints = np.array([positions[name] for name in JOINT_NAMES], dtype=float)
-    return Pose.from_sequence(np.asarray(forward(session.mech, joints).poses, dtype=float))
-
-
-def _jog_by(session: Session, delta: Pose) -> None:
-    """Move the segment by a pose delta (mm, deg): a jerk-limited pose line from the
-    measured pose."""
-    start, _ = measured_pose(session)
-    goal = Pose.from_sequence(start.as_array() + delta.as_array())
-    setpoints = pose_line_profile(session, start, goal)
-    session.recorder.event(EventKind.MOTION, "align jog",
-                           **{f"delta_{k}": float(v) for k, v in
-                              zip(POSE_FIELDS, delta.as_array(), strict=True)})
-    run_stream(session, setpoints, goal, "align jog")
-
-
-def _record_iterations(session: Session, iterations) -> None:
-    for it in iterations:
-        fields = {f"correction_{k}": v for k, v in zip(POSE_FIELDS, it.correction, strict=True)}
-        session.recorder.event(
-            EventKind.MOTION, "align iteration", iteration=it.index, source=it.source,
-            error_mm=it.error_mm, error_deg=it.error_deg,
-            measured_error_mm=it.measured_error_mm, jogged=it.jogged,
-            max_residual_mm=it.max_residual_mm, **fields)
-
-
-def align_measured(session: Session, command: str, settings: AlignSettings, out_stem: Path,
-                   timeout_s: float, home: bool = False, say: Say = print) -> AlignResult:
-    """Bring up, then measure (``command``), fit and jog until within tolerance.
-
-    Args:
-        command: the measurement command (``{out}``, optional ``{pose}``: docs/fitting.md).
-        settings: tolerances, bounds, iterations, target.
-        out_stem: measurement n is written to ``<out_stem>-measure-<n>.yaml`` (kept).
-        timeout_s: per measurement command.
-
-    Raises:
-        AlignmentFault: a correction above the bound, or a failed measurement (exit 3).
-        FitError, ReachError, ConfigError, InputError: a measurement that cannot be used.
-        MotionAborted: not homed, or E-STOP during a jog.
-    """
-    bring_up(session, home, say)
-    require_homed(session, "align")
-    count = 0
-
-    def measure() -> Path:
-        nonlocal count
-        count += 1
-        out = out_stem.with_name(f"{out_stem.name}-measure-{count}.yaml")
-        say(f"align: measurement {count} -> {out}")
-        session.recorder.event(EventKind.MOTION, "align measure", iteration=count,
-                               file=str(out))
-        return run_measure_command(command, out, timeout_s, tracker_pose(session))
-
-    try:
-        result = align(measure, lambda delta: _jog_by(session, delta), session.mech, settings,
-                       encoder_pose=lambda: measured_pose(session)[0])
-    except AlignmentFault as fault:
-        _record_iterations(session, fault.iterations)
-        session.recorder.event(EventKind.FAULT, f"align: {fault}")
-        raise
-    _record_iterations(session, result.iterations)
-    last = result.iterations[-1]
-    session.recorder.event(EventKind.MOTION, "align done", converged=result.converged,
-                           iterations=len(result.iterations), error_mm=last.error_mm,
-                           error_deg=last.error_deg)
-    return result

@@ -21,12 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import InputError, MotionAborted
-from dockctl.host.executor.operations import (
-    measured_pose,
-    pose_line_profile,
-    resample_profile,
-    run_stream,
-)
+from dockctl.host.executor.motion import measured_pose, run_stream
+from dockctl.host.executor.profiles import pose_line_profile, resample_profile
 from dockctl.host.executor.session import Session
 from dockctl.host.executor.start_check import START_STEP_DEG, START_STEP_MM
 from dockctl.host.planning import Pose, forward

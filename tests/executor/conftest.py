@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from dockctl.host.executor.config import load_machine_config
-from dockctl.host.executor.operations import home
+from dockctl.host.executor.home import home
 from dockctl.host.executor.priority import raised_priority
 from dockctl.host.planning import load_mechanism
 

@@ -22,7 +22,8 @@ def line(session, delta):
     """(goal, setpoints): a jerk-limited pose line from the measured pose by ``delta``."""
     import numpy as np
 
-    from dockctl.host.executor.operations import measured_pose, pose_line_profile
+    from dockctl.host.executor.motion import measured_pose
+    from dockctl.host.executor.profiles import pose_line_profile
     from dockctl.host.planning import Pose
 
     start, _ = measured_pose(session)

@@ -18,7 +18,7 @@ from dockctl.host.executor.status import status_report
 from dockctl.host.recording import read_recording
 
 from dockctl.host.devices.axes import Axes
-from dockctl.host.executor.operations import run_stream
+from dockctl.host.executor.motion import run_stream
 from dockctl.host.transport.link import CanLink
 
 from executor_rig import line, open_session

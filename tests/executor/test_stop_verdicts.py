@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from dockctl.host.executor.hold import Hold
-from dockctl.host.executor.operations import home
+from dockctl.host.executor.home import home
 from dockctl.host.recording import read_recording
 from dockctl.protocol.cia402 import State
 from executor_rig import open_session

@@ -14,13 +14,9 @@ import pytest
 
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import MotionAborted
-from dockctl.host.executor.operations import (
-    check_final_pose,
-    jog_pose,
-    measured_pose,
-    pose_line_profile,
-    run_stream,
-)
+from dockctl.host.executor.jog import jog_pose
+from dockctl.host.executor.motion import check_final_pose, measured_pose, run_stream
+from dockctl.host.executor.profiles import pose_line_profile
 from dockctl.host.planning import Pose, inverse
 from dockctl.host.planning.mechanism import JOINT_NAMES
 from dockctl.host.recording import read_recording
@@ -184,7 +180,7 @@ def test_jog_refused_before_homing(tmp_path, mech, machine_cfg):
 
 
 def test_failed_homing_names_the_joint_and_leaves_it_unhomed(tmp_path, mech, machine_cfg):
-    from dockctl.host.executor.operations import home
+    from dockctl.host.executor.home import home
 
     session, rec = open_session(tmp_path, mech, machine_cfg)
     try:
@@ -233,7 +229,7 @@ def _machine_with_park(tmp_path, park):
 
 
 def test_homing_parks_at_the_configured_pose(tmp_path, mech):
-    from dockctl.host.executor.operations import home
+    from dockctl.host.executor.home import home
 
     park = [479.0, 143.5, 1216.0, 0.0, 0.05, 0.5]
     cfg = _machine_with_park(tmp_path, park)
@@ -258,7 +254,7 @@ def test_homing_parks_at_the_configured_pose(tmp_path, mech):
 
 def test_unreachable_park_pose_is_refused_before_homing(tmp_path, mech):
     from dockctl.host.errors import ReachError
-    from dockctl.host.executor.operations import home
+    from dockctl.host.executor.home import home
 
     cfg = _machine_with_park(tmp_path, [478.0, 143.0, 1300.0, 0.0, 0.0, 0.0])
     session, rec = open_session(tmp_path, mech, cfg)

@@ -9,7 +9,8 @@ import pytest
 
 from dockctl.host.errors import ConfigError
 from dockctl.host.executor.config import FittingSettings, load_machine_config
-from dockctl.host.executor.fit_dock import align_settings, fit_options
+from dockctl.host.executor.align import align_settings
+from dockctl.host.executor.fit_dock import fit_options
 from dockctl.host.fitting import AlignTarget
 
 MACHINE = Path(__file__).resolve().parents[2] / "configs" / "machine.yaml"
