@@ -13,7 +13,9 @@ hardware without importing ``virtual_axes``::
 
 or as a context manager (``with EmbeddedBackend() as bus_kwargs: ...``). Starting lowers the
 process's GIL switch interval to 0.5 ms (if it was larger) so that the drive thread wakes on
-time next to the host's threads.
+time next to the host's threads, and publishes the true joints for the virtual tracker
+(virtual_axes/segment_truth.py: a file named by ``DOCKCTL_VIRTUAL_JOINTS_FILE``, inherited by
+every measurement command this process starts).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from typing import Any
 
 from dockctl.virtual_axes.drive_set import DriveSet, Faults
 from dockctl.virtual_axes.errors import NotRunningError
+from dockctl.virtual_axes.segment_truth import TruthPublisher
 
 #: GIL switch interval set (if larger) when the drives start in the host's process
 SWITCH_INTERVAL_S = 0.0005
@@ -42,6 +45,7 @@ class EmbeddedBackend:
         self.config_path = config_path
         self.channel = channel or f"dockctl-{uuid.uuid4().hex[:12]}"
         self.drive_set: DriveSet | None = None
+        self.truth: TruthPublisher | None = None
 
     def start(self) -> dict[str, Any]:
         """Start the drives; returns the python-can ``Bus`` kwargs of the host's end.
@@ -59,6 +63,8 @@ class EmbeddedBackend:
                 config=None if self.config_path is None else str(self.config_path),
             )
             self.drive_set.start()
+            self.truth = TruthPublisher(self.drive_set.true_positions)
+            self.truth.start()
         return self.bus_kwargs
 
     @property
@@ -74,6 +80,9 @@ class EmbeddedBackend:
 
     def stop(self) -> None:
         """Stop the drives and close their end of the bus. Idempotent."""
+        if self.truth is not None:
+            self.truth.stop()
+            self.truth = None
         if self.drive_set is not None:
             self.drive_set.stop()
             self.drive_set = None

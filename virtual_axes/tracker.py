@@ -1,16 +1,14 @@
-"""A virtual laser tracker: measurement files from a known true pose of the moving segment.
+"""A virtual laser tracker: measurement files from the true pose of the moving segment.
 
 It plays the instrument for tests, benchmarks and the embedded demo: given the true pose of
-the moving segment (and, from its configuration, the true pose of the mating segment and of the
-instrument), it writes what a tracker would have measured, in the measurement-file format of
-docs/fitting.md, with seeded noise ``(noise_um + noise_per_m_um · distance)`` per coordinate, a
-per-axis scale error of the instrument and an optional bumped target.
+the moving segment (``--true-pose``, or, with none, where the embedded virtual drives truly
+hold it: virtual_axes/segment_truth.py) and, from its configuration (the cell:
+virtual_axes/tracker_cell.py), the true pose of the mating segment and of the instrument, it
+writes what a tracker would have measured, in the measurement-file format of docs/fitting.md,
+with seeded noise ``(noise_um + noise_per_m_um · distance)`` per coordinate, a per-axis scale
+error of the instrument and an optional bumped target.
 
-``virtual_axes`` may not import ``host``, so the pose -> rotation convention
-(``R = Rz(alpha) Ry(beta) Rx(gamma)``, docs/kinematics.md) is written out again here;
-tests/fitting checks that it agrees with the host's.
-
-    python -m dockctl.virtual_axes.tracker --true-pose 500.19,158.33,1220,1.5,1.15,2.3 \\
+    python -m dockctl.virtual_axes.tracker [--true-pose 500.19,158.33,1220,1.5,1.15,2.3] \\
         --out m.yaml [--config tracker.yaml] [--seed 1]
 """
 
@@ -21,7 +19,6 @@ import math
 import os
 import sys
 import tempfile
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -29,84 +26,17 @@ import numpy as np
 import yaml
 
 from dockctl.virtual_axes.errors import ConfigError
+from dockctl.virtual_axes.segment_truth import read_true_joints
+from dockctl.virtual_axes.tracker_cell import (  # noqa: F401 (the tracker's public names)
+    DEMO_MATING_POSE,
+    TrackerConfig,
+    rotation_matrix,
+    segment_pose,
+    to_world,
+)
+from dockctl.virtual_axes.tracker_config import load_tracker_config
 
 FORMAT = "dockctl.measurement/1"
-
-
-def rotation_matrix(alpha_deg: float, beta_deg: float, gamma_deg: float) -> np.ndarray:
-    """R = Rz(alpha) Ry(beta) Rx(gamma), segment -> world (docs/kinematics.md), (3, 3)."""
-    a_rad, b_rad, g_rad = (math.radians(v) for v in (alpha_deg, beta_deg, gamma_deg))
-    ca, sa, cb, sb = math.cos(a_rad), math.sin(a_rad), math.cos(b_rad), math.sin(b_rad)
-    cg, sg = math.cos(g_rad), math.sin(g_rad)
-    return np.array([
-        [ca * cb, ca * sb * sg - sa * cg, ca * sb * cg + sa * sg],
-        [sa * cb, sa * sb * sg + ca * cg, sa * sb * cg - ca * sg],
-        [-sb, cb * sg, cb * cg],
-    ])
-
-
-def to_world(pose: tuple[float, ...], points_mm: np.ndarray) -> np.ndarray:
-    """Points (N, 3) given in the frame whose pose (mm, deg) is ``pose`` -> world frame."""
-    return points_mm @ rotation_matrix(*pose[3:6]).T + np.asarray(pose[:3], dtype=float)
-
-
-def _ring(prefix: str, x_mm: float, radius_mm: float, angles_deg: tuple[float, ...],
-          start: int) -> dict[str, tuple[float, float, float]]:
-    return {f"{prefix}{start + i}": (x_mm, radius_mm * math.cos(math.radians(a)),
-                                     radius_mm * math.sin(math.radians(a)))
-            for i, a in enumerate(angles_deg)}
-
-
-# The demo cell: the mating segment sits on the -x side and is placed so that the fitted goal
-# (20 mm standoff) is the goal of configs/scenarios/demo.yaml; targets on 215 mm rings at both
-# ends of each 2600 mm segment; the tracker 3.6 m to the side; five floor/wall monuments.
-DEMO_MATING_POSE = (-2162.9656, 114.0831, 1301.4367, 0.31, 2.0, 7.9)
-
-
-@dataclass(frozen=True)
-class TrackerConfig:
-    """The virtual cell (mm, degrees; noise in µm).
-
-    Attributes:
-        instrument_name: written into the file.
-        instrument_pose: true instrument frame in the world frame.
-        write_reference_points: write reference points (True) or the instrument pose (False).
-        reference_points: world coordinates of the monuments.
-        noise_um, noise_per_m_um: true 1 sigma per coordinate (fixed + per metre of distance).
-        scale_error_ppm: per-axis scale error of the instrument (x, y, z).
-        stated_fixed_um, stated_per_m_um, stated_coverage_factor: the accuracy written.
-        mating_pose: true pose of the mating segment's frame in the world frame.
-        contact_pose: the moving segment's frame in the mating frame at contact.
-        mating_points, moving_points: nominal coordinates in each segment's frame.
-        standoff_mm, insertion: written into the file's docking section.
-        bumped: (point name, world offset mm) of a target knocked out of place, or None.
-        missing: names of targets the instrument did not see.
-    """
-
-    instrument_name: str = "virtual laser tracker"
-    instrument_pose: tuple[float, ...] = (-800.0, -3600.0, 450.0, 75.0, 1.0, -0.5)
-    write_reference_points: bool = True
-    reference_points: dict[str, tuple[float, ...]] = field(default_factory=lambda: {
-        "R1": (-3000.0, -1500.0, 0.0), "R2": (2000.0, -1500.0, 0.0), "R3": (2000.0, 1800.0, 0.0),
-        "R4": (-3000.0, 1800.0, 300.0), "R5": (-500.0, 2500.0, 2000.0)})
-    noise_um: float = 15.0
-    noise_per_m_um: float = 6.0
-    scale_error_ppm: tuple[float, ...] = (0.0, 0.0, 0.0)
-    stated_fixed_um: float = 15.0
-    stated_per_m_um: float = 6.0
-    stated_coverage_factor: float = 1.0
-    mating_pose: tuple[float, ...] = DEMO_MATING_POSE
-    contact_pose: tuple[float, ...] = (2600.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    mating_points: dict[str, tuple[float, ...]] = field(default_factory=lambda: {
-        **_ring("M", 1300.0, 215.0, (30.0, 150.0, 210.0, 330.0), 1),
-        **_ring("M", -1300.0, 215.0, (0.0, 90.0, 180.0, 270.0), 5)})
-    moving_points: dict[str, tuple[float, ...]] = field(default_factory=lambda: {
-        **_ring("S", -1300.0, 215.0, (30.0, 150.0, 210.0, 330.0), 1),
-        **_ring("S", 1300.0, 215.0, (0.0, 90.0, 180.0, 270.0), 5)})
-    standoff_mm: float = 20.0
-    insertion: str = "-x"
-    bumped: tuple[str, tuple[float, ...]] | None = None
-    missing: tuple[str, ...] = ()
 
 
 def _measure_group(config: TrackerConfig, world_mm: np.ndarray, names: list[str],
@@ -203,21 +133,25 @@ def _parse_pose(text: str) -> tuple[float, ...]:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m dockctl.virtual_axes.tracker``: write one measurement file; 2 on bad input."""
-    from dockctl.virtual_axes.tracker_config import load_tracker_config
-
     parser = argparse.ArgumentParser(prog="python -m dockctl.virtual_axes.tracker",
                                      description=__doc__.splitlines()[0])
-    parser.add_argument("--true-pose", required=True, metavar="X,Y,Z,A,B,G",
-                        help="true pose of the moving segment, mm and deg")
+    parser.add_argument("--true-pose", metavar="X,Y,Z,A,B,G",
+                        help="true pose of the moving segment, mm and deg (default: where the "
+                        "embedded virtual drives of the calling dockctl hold it)")
     parser.add_argument("--out", required=True, metavar="FILE", help="measurement file to write")
     parser.add_argument("--config", metavar="YAML", help="tracker configuration (default: demo)")
     parser.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     args = parser.parse_args(argv)
     try:
         config = load_tracker_config(args.config)
-        origin = (f"python -m dockctl.virtual_axes.tracker --true-pose {args.true_pose} "
-                  f"--seed {args.seed}" + (f" --config {args.config}" if args.config else ""))
-        write_measurement(config, _parse_pose(args.true_pose), args.out, args.seed, origin)
+        if args.true_pose is None:
+            pose = segment_pose(config, read_true_joints())
+            source = "(true pose from the embedded virtual drives)"
+        else:
+            pose, source = _parse_pose(args.true_pose), f"--true-pose {args.true_pose}"
+        origin = (f"python -m dockctl.virtual_axes.tracker {source} --seed {args.seed}"
+                  + (f" --config {args.config}" if args.config else ""))
+        write_measurement(config, pose, args.out, args.seed, origin)
     except ConfigError as err:
         print(f"tracker: {err}", file=sys.stderr)
         return 2

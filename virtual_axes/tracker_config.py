@@ -13,11 +13,12 @@ from typing import Any
 
 from dockctl.virtual_axes.config_files import load_yaml_file
 from dockctl.virtual_axes.errors import ConfigError
-from dockctl.virtual_axes.tracker import TrackerConfig
+from dockctl.virtual_axes.tracker_cell import TrackerConfig
 
 _NUMBERS = {"noise_um", "noise_per_m_um", "stated_fixed_um", "stated_per_m_um",
             "stated_coverage_factor", "standoff_mm"}
-_VECTORS = {"instrument_pose": 6, "mating_pose": 6, "contact_pose": 6, "scale_error_ppm": 3}
+_VECTORS = {"instrument_pose": 6, "mating_pose": 6, "contact_pose": 6, "scale_error_ppm": 3,
+            "zero_pose": 6, "support_x_mm": 2}
 _POINT_SETS = {"reference_points", "mating_points", "moving_points"}
 
 

@@ -125,7 +125,7 @@ def test_align_measure_ends_within_tolerance(tmp_path, capsys, truth):
     cfg.write_text(yaml.safe_dump({"mating_pose": list(cell.mating_pose), "noise_um": 5.0,
                                    "noise_per_m_um": 2.0}))
     cmd = shlex.join([sys.executable, "-m", "dockctl.virtual_axes.tracker", "--config",
-                      str(cfg), "--true-pose", "{pose}", "--out", "{out}"])
+                      str(cfg), "--out", "{out}"])
     rec = tmp_path / "align.mcap"
     code, out, err = _run(capsys, ["align", "--measure", cmd, "--record", str(rec),
                                    "--json", "--drive-config", NEAR_ZERO])
@@ -152,7 +152,7 @@ def test_align_correction_above_the_bound_is_a_fault(tmp_path, capsys, truth):
     cfg = tmp_path / "tracker.yaml"
     cfg.write_text(yaml.safe_dump({"mating_pose": list(cell.mating_pose)}))
     cmd = shlex.join([sys.executable, "-m", "dockctl.virtual_axes.tracker", "--config",
-                      str(cfg), "--true-pose", "{pose}", "--out", "{out}"])
+                      str(cfg), "--out", "{out}"])
     rec = tmp_path / "align.mcap"
     code, out, err = _run(capsys, ["align", "--measure", cmd, "--record", str(rec),
                                    "--drive-config", NEAR_ZERO])

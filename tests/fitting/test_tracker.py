@@ -108,3 +108,47 @@ def test_cli_bad_input_one_line_exit_2(tmp_path: Path, capsys, args, words: str)
 def test_cli_unwritable_output(tmp_path: Path, capsys) -> None:
     assert main(["--true-pose", DEMO_POSE, "--out", str(tmp_path / "no" / "m.yaml")]) == 2
     assert "cannot write" in capsys.readouterr().err
+
+
+def test_segment_pose_is_the_hosts_forward_kinematics() -> None:
+    from dockctl.host.planning import forward, load_mechanism
+    from dockctl.virtual_axes.tracker import segment_pose
+
+    mech = load_mechanism()
+    rng = np.random.default_rng(7)
+    config = TrackerConfig()
+    assert config.zero_pose == tuple(mech.zero_pose.as_array())
+    assert config.support_x_mm == tuple(mech.support_x_mm)
+    for _ in range(20):
+        joints = rng.uniform(-1.0, 1.0, 8) * np.array([100, 50, 50, 10, 100, 50, 50, 10])
+        host = forward(mech, joints).poses
+        np.testing.assert_allclose(segment_pose(config, tuple(joints)), host, atol=1e-9)
+
+
+def test_without_true_pose_it_measures_the_published_joints(tmp_path: Path) -> None:
+    """The embedded backend's file (virtual_axes/segment_truth.py) is what the tracker reads
+    with no --true-pose; neither: one line, exit 2."""
+    from dockctl.virtual_axes.segment_truth import ENV_VAR, TruthPublisher
+
+    joints = {f"J{i + 1}": v for i, v in enumerate((1.0, -2.0, 3.0, 0.5, 1.0, -2.0, 3.0, 0.5))}
+    publisher = TruthPublisher(lambda: joints)
+    publisher.start()
+    try:
+        env = {"PATH": "/usr/bin:/bin", ENV_VAR: str(publisher.path)}
+        proc = subprocess.run([sys.executable, "-m", "dockctl.virtual_axes.tracker", "--out",
+                               str(tmp_path / "m.yaml")], capture_output=True, text=True,
+                              timeout=60, cwd=ROOT, env=env)
+        assert proc.returncode == 0, proc.stderr
+    finally:
+        publisher.stop()
+    assert ENV_VAR not in __import__("os").environ and not publisher.path
+    fit = fit_file(tmp_path / "m.yaml")
+    from dockctl.host.planning import forward, load_mechanism
+
+    truth = forward(load_mechanism(), np.array(list(joints.values()))).poses
+    assert np.linalg.norm(fit.current_pose.as_array()[:3] - truth[:3]) < 0.2
+    proc = subprocess.run([sys.executable, "-m", "dockctl.virtual_axes.tracker", "--out",
+                           str(tmp_path / "n.yaml")], capture_output=True, text=True,
+                          timeout=60, cwd=ROOT, env={"PATH": "/usr/bin:/bin"})
+    assert proc.returncode == 2 and ENV_VAR in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "n.yaml").exists()
