@@ -382,6 +382,9 @@ def run_dock(args) -> int:
             f"{k} {v:.4f}" for k, v in out["max_following_error"].items()))
         print("final pose error: " + ", ".join(
             f"{k} {v:+.4f}" for k, v in out["final_pose_error"].items()))
+        if "wall_time_split_s" in out:
+            print(f"wall time {out['wall_time_s']:.1f} s: " + ", ".join(
+                f"{k} {v:.2f} s" for k, v in out["wall_time_split_s"].items()))
         print(f"recording: {guard.path}")
     guard.check()
     return 0

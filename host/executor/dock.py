@@ -1,9 +1,12 @@
 """The dock operation: ``dock(session, request) -> DockSummary``.
 
-From the measured pose: an optional approach to a scenario's start pose (planned, fastest
-verified point), then the dock itself — planned from the measured pose with the requested
-planner settings, or a plan written by ``dockctl plan`` checked against the measured start —
-streamed, and the final pose verified. Every input has been checked by the caller (the CLI)
+Its timeline: the planner children start from the start poses known before bring-up (the
+park pose homing ends at, a scenario's start pose); bring-up and homing; an optional
+approach to a scenario's start pose (fastest verified point within the margins); the dock
+itself — planned ahead from its start with the requested planner settings (taken once the
+start pose is reached, re-planned from the measured pose only if that is beyond the
+plan-start tolerance), or a plan written by ``dockctl plan`` checked against the measured
+start — streamed, and the final pose verified; the wall time split by phase. Every input has been checked by the caller (the CLI)
 before the session opened; what can only be known on the machine (the measured pose) is
 checked here before anything moves.
 """
@@ -12,6 +15,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,31 +27,37 @@ from dockctl.host.executor.dock_plan import (  # noqa: F401 (PlannerSettings: th
     PlannerSettings,
     Say,
     _no_bar,
-    plan_move,
+    at_joints,
+    onto_plan_start,
+    start_plan,
+    take_plan,
+    within_plan_start,
 )
-from dockctl.host.executor.home import bring_up
+from dockctl.host.executor.home import bring_up, homes_first, park_joints
 from dockctl.host.executor.motion import (
     check_final_pose,
     measured_pose,
     require_homed,
     run_stream,
 )
-from dockctl.host.executor.profiles import pose_line_profile, resample_profile, sample_trajectory
-from dockctl.host.executor.start_check import START_STEP_DEG, START_STEP_MM
+from dockctl.host.executor.planner_process import PlannerJob
+from dockctl.host.executor.profiles import resample_profile, sample_trajectory
 from dockctl.host.executor.session import Session
-from dockctl.host.planning import Pose
+from dockctl.host.planning import Pose, forward, inverse
 from dockctl.host.planning.pose import POSE_FIELDS
 from dockctl.host.recording import EventKind
 from dockctl.protocol.joints import JOINTS
 
-#: how far a given plan's first joints may be from the measured ones without an approach
-START_STEP = np.array([START_STEP_DEG if j.unit == "deg" else START_STEP_MM for j in JOINTS])
 MIN_MOVE_MM = 0.01
 MIN_MOVE_DEG = 0.001
 #: The dock summary's pose keys (plan.json's vocabulary).
 POSE_KEYS = POSE_FIELDS
 #: Algorithms ``dock`` can plan with.
 ALGORITHMS = ("lcssa", "ssa", "nsga2")
+#: The phases of a dock's wall time (the summary's ``wall_time_split_s``, the event
+#: ``wall time``): planning is the planner child's own time, beside homing and the approach;
+#: waiting is what the dock waited for its plan once at the start pose.
+WALL_PHASES = ("homing", "approach", "planning", "waiting", "stream", "settle")
 
 
 @dataclass(frozen=True)
@@ -84,6 +95,7 @@ class DockSummary:
     min_stream_margin_s: float
     receive_backlog_p99_s: float
     plan: PlanFigures | None = None
+    wall_split_s: dict | None = None
 
     def to_json(self) -> dict:
         return {
@@ -101,6 +113,7 @@ class DockSummary:
             # inf: the whole profile fitted in the lookahead (no margin to run out)
             "min_stream_margin_s": _finite_or_none(self.min_stream_margin_s),
             "receive_backlog_p99_s": self.receive_backlog_p99_s,
+            **({} if self.wall_split_s is None else {"wall_time_split_s": self.wall_split_s}),
         }
 
 
@@ -118,65 +131,160 @@ def _given_plan(session: Session, current: Pose, loaded) -> tuple[np.ndarray, fl
     tol = session.cfg.tolerances
     start = loaded.document["start_pose"]
     start_pose = Pose.from_sequence([start[k] for k in POSE_KEYS])
-    d = np.abs(current.as_array() - start_pose.as_array())
-    if np.max(d[:3]) > tol.plan_start_mm or np.max(d[3:]) > tol.plan_start_deg:
+    if not within_plan_start(session, current, start_pose):
         raise InputError(f"plan starts at {start_pose}, machine stands at {current} "
                          f"(tolerance {tol.plan_start_mm} mm, {tol.plan_start_deg} deg)")
     setpoints = resample_profile(loaded.times_s, loaded.joints, session.cfg.stream.period_s)
     session.recorder.plan(dict(loaded.document, segment="dock"))
-    measured = np.asarray(session.axes.positions())
-    if (np.abs(setpoints[0] - measured) > START_STEP).any():
-        # within the plan-start tolerance but not at the plan's first joints: a short
-        # jerk-limited line there first (never a step into the plan)
-        session.recorder.event(EventKind.MOTION, "approach to the plan's start")
-        run_stream(session, pose_line_profile(session, current, start_pose), start_pose,
-                   "approach")
+    onto_plan_start(session, current, start_pose, setpoints[0])
     return setpoints, loaded.duration_s
+
+
+class _Phases:
+    """Wall time of each phase of one dock (monotonic s), and the planner's own time."""
+
+    def __init__(self) -> None:
+        self.t0 = time.monotonic()
+        self.split: dict[str, float] = dict.fromkeys(WALL_PHASES, 0.0)
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        t = time.monotonic()
+        try:
+            yield
+        finally:
+            self.split[name] += time.monotonic() - t
+
+
+def _predicted_start(session: Session, request: DockRequest) -> tuple[Pose | None, Pose | None]:
+    """Before bring-up: (where the approach starts, where the dock starts), as far as known.
+
+    Homing ends at the park pose (zero or ``homing.park_pose``); a scenario's dock starts at
+    its start pose. None: known only once measured (a homed machine that does not home).
+    """
+    park = None
+    if homes_first(session, request.home):
+        park = Pose.from_sequence(np.asarray(forward(session.mech, park_joints(session)).poses,
+                                             dtype=float))
+    if request.start is not None:
+        return park, request.start
+    return None, park
+
+
+def _joints_of(session: Session, pose: Pose) -> np.ndarray:
+    return inverse(session.mech, pose.as_array()[None, :])[0]
+
+
+def _dock_plan(session: Session, request: DockRequest, current: Pose, job: PlannerJob | None,
+               phases: _Phases, say: Say):
+    """The dock's plan, planned ahead from its known start where that holds (then at most a
+    short line onto it), else planned now from the measured pose; (setpoints, T, figures)."""
+    settings = request.planner
+    if job is not None and not within_plan_start(session, current, job.start):
+        job.cancel()
+        job = None
+    if job is None:
+        job = start_plan(session, current, request.goal, settings, settings.select, "dock", say)
+    try:
+        with phases.phase("waiting"):
+            traj, planned, figures = take_plan(session, job, settings.select, "dock", say)
+        phases.split["planning"] = job.planning_s or 0.0
+    finally:
+        job.cancel()
+    setpoints = sample_trajectory(traj, session.cfg.stream.period_s)
+    onto_plan_start(session, current, job.start, setpoints[0])
+    return setpoints, planned, figures
+
+
+def _approach(session: Session, request: DockRequest, current: Pose, job: PlannerJob | None,
+              say: Say, bar: Bar) -> Pose:
+    """To the scenario's start pose (fastest verified point within the margins); the
+    measured pose after it. A plan made ahead from the park pose is used if the machine
+    stands at its first joints."""
+    if job is None or not at_joints(session, _joints_of(session, job.start)):
+        if job is not None:
+            job.cancel()
+        job = start_plan(session, current, request.start, request.planner, "margins",
+                         "approach", say)
+    try:
+        traj, _, _ = take_plan(session, job, "margins", "approach", say)
+    finally:
+        job.cancel()
+    session.recorder.event(EventKind.MOTION, "segment approach")
+    with bar("approach", 1.0) as tick:
+        run_stream(session, sample_trajectory(traj, session.cfg.stream.period_s), request.start,
+                   "approach", progress=tick)
+    return measured_pose(session)[0]
+
+
+def _plan_ahead(session: Session, request: DockRequest, say: Say
+                ) -> tuple[PlannerJob | None, PlannerJob | None]:
+    """The planner children started before bring-up: (approach, dock), None where the start
+    is not known yet or a plan was given."""
+    if request.plan is not None:
+        return None, None
+    approach_from, dock_from = _predicted_start(session, request)
+    settings = request.planner
+    approach = dock_job = None
+    if dock_from is not None and not _small(dock_from, request.goal):
+        dock_job = start_plan(session, dock_from, request.goal, settings, settings.select,
+                              "dock", say)
+    if approach_from is not None and not _small(approach_from, request.start):
+        approach = start_plan(session, approach_from, request.start, settings, "margins",
+                              "approach", say)
+    return approach, dock_job
 
 
 def dock(session: Session, request: DockRequest, say: Say = print,
          bar: Bar = _no_bar) -> DockSummary:
-    """Home if needed, approach, plan, stream, verify.
+    """Plan ahead, bring up (homing), approach, take the plan, stream, verify.
+
+    The planner children start before bring-up from the start poses known then (the park
+    pose after homing, a scenario's start pose), so they plan while the machine homes and
+    approaches; the dock waits for its plan only what is left when the start pose is reached.
 
     Raises:
         MotionAborted: not homed, E-STOP, or the final pose outside tolerance.
         InputError: already at the goal, or a given plan that does not start here.
     """
-    t_start = time.monotonic()
+    phases = _Phases()
     cfg, rec = session.cfg, session.recorder
-    bring_up(session, request.home, say)
-    require_homed(session, "dock")
-    current, _ = measured_pose(session)
-    if request.start is not None and not _small(current, request.start):
-        traj, _, _ = plan_move(session, current, request.start, request.planner, "margins",
-                               "approach", say, bar)
-        rec.event(EventKind.MOTION, "segment approach")
-        with bar("approach", 1.0) as tick:
-            run_stream(session, sample_trajectory(traj, cfg.stream.period_s), request.start,
-                       "approach", progress=tick)
+    approach_job, dock_job = _plan_ahead(session, request, say)
+    try:
+        with phases.phase("homing"):
+            bring_up(session, request.home, say)
+        require_homed(session, "dock")
         current, _ = measured_pose(session)
-    figures = None
-    if request.plan is not None:
-        setpoints, planned = _given_plan(session, current, request.plan)
-    elif _small(current, request.goal):
-        raise InputError(f"already at the goal {request.goal}")
-    else:
-        traj, planned, figures = plan_move(session, current, request.goal, request.planner,
-                                           request.planner.select, "dock", say, bar)
-        setpoints = sample_trajectory(traj, cfg.stream.period_s)
+        if request.start is not None and not _small(current, request.start):
+            with phases.phase("approach"):
+                current = _approach(session, request, current, approach_job, say, bar)
+        figures = None
+        if request.plan is not None:
+            setpoints, planned = _given_plan(session, current, request.plan)
+        elif _small(current, request.goal):
+            raise InputError(f"already at the goal {request.goal}")
+        else:
+            setpoints, planned, figures = _dock_plan(session, request, current, dock_job,
+                                                     phases, say)
+    finally:
+        for job in (approach_job, dock_job):
+            if job is not None:
+                job.cancel()
     rec.event(EventKind.MOTION, "segment dock")
     say(f"docking: {planned:.2f} s planned")
-    with bar("docking", 1.0) as tick:
+    with phases.phase("stream"), bar("docking", 1.0) as tick:
         result = run_stream(session, setpoints, request.goal, "dock", progress=tick)
-    time.sleep(0.05)
-    pose, err = check_final_pose(session, request.goal)
+    with phases.phase("settle"):
+        time.sleep(0.05)
+        pose, err = check_final_pose(session, request.goal)
     rec.event(EventKind.MOTION, "final pose verified", error=[float(e) for e in err])
+    rec.event(EventKind.MOTION, "wall time", **{f"{k}_s": v for k, v in phases.split.items()})
     return DockSummary(
         total_time_s=result.duration_s, planned_time_s=planned,
-        wall_time_s=time.monotonic() - t_start,
+        wall_time_s=time.monotonic() - phases.t0,
         max_following=result.max_following, max_span_error_mm=result.max_span_error_mm,
         final_pose=tuple(pose.as_array().tolist()), final_pose_error=tuple(err.tolist()),
         feedback_periods_incomplete=result.periods_incomplete,
         feedback_frames_lost=result.feedback_frames_lost,
         min_stream_margin_s=result.min_margin_s, receive_backlog_p99_s=result.backlog_p99_s,
-        plan=figures)
+        plan=figures, wall_split_s=dict(phases.split))

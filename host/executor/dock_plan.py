@@ -10,12 +10,21 @@ from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 
+import numpy as np
+from dockctl.host.executor.motion import run_stream
 from dockctl.host.executor.planner_process import PlannerJob
+from dockctl.host.executor.profiles import pose_line_profile
 from dockctl.host.executor.session import Session
+from dockctl.host.executor.start_check import START_STEP_DEG, START_STEP_MM
 from dockctl.host.planning import Pose
 from dockctl.host.planning.output import plan_document
 from dockctl.host.planning.pace import Margins, peak_fractions
 from dockctl.host.planning.problem import PlannerOptions
+from dockctl.host.recording import EventKind
+from dockctl.protocol.joints import JOINTS
+
+#: how far a plan's first joints may be from the measured ones without a line onto them
+START_STEP = np.array([START_STEP_DEG if j.unit == "deg" else START_STEP_MM for j in JOINTS])
 
 Say = Callable[[str], None]
 Bar = Callable[[str, float], AbstractContextManager[Callable[..., None]]]
@@ -99,3 +108,27 @@ def plan_move(session: Session, start: Pose, goal: Pose, settings: PlannerSettin
             return take_plan(session, job, select, what, say, extra)
         finally:
             job.cancel()
+
+
+def at_joints(session: Session, joints: np.ndarray) -> bool:
+    """The measured joints are within the start step of ``joints`` (a stream from them
+    passes check_stream_start's slot-0 test)."""
+    measured = np.asarray(session.axes.positions())
+    return bool((np.abs(np.asarray(joints) - measured) <= START_STEP).all())
+
+
+def within_plan_start(session: Session, current: Pose, start: Pose) -> bool:
+    """``current`` is within the plan-start tolerance (configs/machine.yaml) of ``start``."""
+    tol = session.cfg.tolerances
+    d = np.abs(current.as_array() - start.as_array())
+    return bool(np.max(d[:3]) <= tol.plan_start_mm and np.max(d[3:]) <= tol.plan_start_deg)
+
+
+def onto_plan_start(session: Session, current: Pose, start: Pose, first: np.ndarray) -> None:
+    """A plan whose first joints ``first`` are within the plan-start tolerance but not within
+    the start step of the measured ones: a short jerk-limited line onto its start pose first,
+    never a step into the plan."""
+    if at_joints(session, first):
+        return
+    session.recorder.event(EventKind.MOTION, "approach to the plan's start")
+    run_stream(session, pose_line_profile(session, current, start), start, "approach")

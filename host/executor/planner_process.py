@@ -48,8 +48,10 @@ class PlannerJob:
         launch = LOW_PRIORITY_LAUNCH.format(module="dockctl.host.executor.planner_process")
         self.started_s = time.monotonic()
         self.finished_s: float | None = None
+        # a session (and autogroup) of its own: docs in host/executor/priority.py
         self._proc = subprocess.Popen([sys.executable, "-c", launch], stdin=subprocess.PIPE,
-                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                      start_new_session=True)
         self._errors: list[str] = []
         self._out = b""
         self._progress = progress

@@ -16,7 +16,12 @@ in another terminal then still take three quarters of the machine from a nice -1
 (measured: 146 ms worst wake-up latency beside three hogs, 32 ms with the autogroup raised
 too, docs/testing.md). So the motion process also raises its session's autogroup
 (``/proc/self/autogroup``) to the same nice for the duration of the motion and puts the old
-value back afterwards; the planner child shares that autogroup at nice 5, below the motion.
+value back afterwards. The planner child is started in a session of its own
+(``start_new_session``: its own autogroup, at nice 0, an ordinary session's share): it plans
+while the machine homes and approaches, and inside the motion's autogroup its CPU time would be
+charged to the motion's share, delaying the drive and heartbeat threads' wake-ups against
+other sessions. (Lowering that autogroup to nice 5 too starved it: a dock's plan took 114 s
+beside sessions raised to nice -10, against 53 s inside the motion's autogroup.)
 
 The real-time round-robin policy was measured and rejected: with more than one real-time
 process on two cores (the host, the drive process, a second dockctl) a CPU-bound real-time
@@ -42,6 +47,7 @@ LOW_PRIORITY_LAUNCH = (
     "import os, runpy\n"
     f"try:\n    os.setpriority(os.PRIO_PROCESS, 0, {NICE_PLANNER})\n"
     "except (AttributeError, OSError):\n    pass\n"
+
     "runpy.run_module({module!r}, run_name='__main__', alter_sys=True)\n"
 )
 
