@@ -25,16 +25,11 @@ from dockctl.host.executor.dock import (
     POSE_KEYS,
     DockRequest,
     PlannerSettings,
-    bring_up,
     dock,
 )
-from dockctl.host.executor.operations import (
-    POSE_AXES,
-    home,
-    jog_joint,
-    jog_pose,
-    measured_pose,
-)
+from dockctl.host.executor.home import bring_up, home
+from dockctl.host.executor.jog import POSE_AXES, jog_joint, jog_pose
+from dockctl.host.executor.motion import measured_pose
 from dockctl.host.executor.hold import hold_summary
 from dockctl.host.executor.sections import DOCK_SELECT
 from dockctl.host.executor.session import Session
@@ -387,6 +382,9 @@ def run_dock(args) -> int:
             f"{k} {v:.4f}" for k, v in out["max_following_error"].items()))
         print("final pose error: " + ", ".join(
             f"{k} {v:+.4f}" for k, v in out["final_pose_error"].items()))
+        if "wall_time_split_s" in out:
+            print(f"wall time {out['wall_time_s']:.1f} s: " + ", ".join(
+                f"{k} {v:.2f} s" for k, v in out["wall_time_split_s"].items()))
         print(f"recording: {guard.path}")
     guard.check()
     return 0
