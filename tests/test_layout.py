@@ -210,7 +210,7 @@ def test_layer_walker_sees_upward_and_private_imports(tmp_path: Path) -> None:
     fake.write_text("from dockctl.host.executor.config import MachineConfig\n"
                     "from dockctl.host.executor import config\n"
                     "import dockctl.host.cli.main\n"
-                    "from dockctl.host.transport.clock import wall_time_s\n"
+                    "from dockctl.host.transport.bus_clock import wall_time_s\n"
                     "from dockctl.host.errors import BusError\n"
                     "from dockctl.host.devices._own import helper\n"
                     "from dockctl.host.planning._yaml import Section\n"

@@ -48,7 +48,7 @@ from dockctl.host.recording import (
 )
 from dockctl.host.recording.live import add_live_argument, open_live_recording
 from dockctl.host.transport.bus import add_bus_arguments, bus_from_args, open_bus
-from dockctl.host.transport.clock import wall_time_s
+from dockctl.host.transport.bus_clock import wall_time_s
 from dockctl.host.transport.link import CanLink
 from dockctl.protocol.joints import JOINT_NAMES, JOINTS
 

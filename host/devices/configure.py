@@ -14,15 +14,26 @@ while the power stage is off, and a lift holding after an e-stop must stay energ
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass
+from importlib import resources
 
 import canopen
+from dockctl.host.devices.drive import RemoteDrive
+from dockctl.host.devices.settings import AxesSettings
 from dockctl.host.errors import BusError
 from dockctl.protocol import objects as od
+from dockctl.protocol.cobid import HOST_NODE_ID
 from dockctl.protocol.errors import EncodeError
-from dockctl.protocol.joints import Joint
-from dockctl.protocol.timing import InterpolationPeriod, period_writes
+from dockctl.protocol.joints import JOINTS, Joint
+from dockctl.protocol.timing import DEFAULT_SYNC_CYCLE_US, InterpolationPeriod, period_writes
+
+logger = logging.getLogger(__name__)
+
+EDS_PATH = str(resources.files("dockctl.protocol") / "kyct_drive.eds")
+SDO_TIMEOUT_S = 1.0
+SDO_RETRIES = 3
 
 
 @dataclass(frozen=True)
@@ -148,3 +159,117 @@ def set_interpolation_period(access: SdoAccess, period_us: int) -> list[str]:
     if InterpolationPeriod(units, index).period_us != period_us:
         raise BusError(f"{name}: 0x60C2 reads {units} x 10^{index} s, expected {period_us} µs")
     return written
+
+
+def sdo_error(drive: RemoteDrive, what: str, err: Exception) -> BusError:
+    """One line naming the drive and the SDO access that failed."""
+    return BusError(f"{drive.joint} (node {drive.node_id}): SDO {what} failed: {err}")
+
+
+class SdoConfiguration:
+    """The SDO clients of the eight drives, their identity check and connect-time settings.
+
+    Mixed into :class:`dockctl.host.devices.axes.Axes`.
+    """
+
+    link: canopen.Network
+    settings: AxesSettings
+    drives: list[RemoteDrive]
+    nodes: list[canopen.RemoteNode]
+
+    def attach_nodes(self) -> None:
+        """Create the SDO clients (python-canopen RemoteNodes from the EDS) once."""
+        if self.nodes:
+            return
+        for d in self.drives:
+            node = self.link.add_node(d.node_id, EDS_PATH) if d.node_id not in self.link \
+                else self.link[d.node_id]
+            # python-canopen's 0.3 s / 1 retry is tight for a loaded host on udp_multicast
+            node.sdo.RESPONSE_TIMEOUT = SDO_TIMEOUT_S
+            node.sdo.MAX_RETRIES = SDO_RETRIES
+            self.nodes.append(node)
+
+    def check_identity(self) -> None:
+        """Every drive a KYCT CiA 402 drive (0x1018:01 vendor, 0x1000 device type).
+
+        Raises:
+            BusError: a drive did not answer, or is not a KYCT drive.
+        """
+        for d, node in zip(self.drives, self.nodes, strict=True):
+            try:
+                vendor = node.sdo[od.IDENTITY][od.IDENTITY_VENDOR_ID].raw
+                device_type = node.sdo[od.DEVICE_TYPE].raw
+            except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
+                raise sdo_error(d, "identity read", err) from err
+            if vendor != od.KYCT_VENDOR_ID or device_type != od.DEVICE_TYPE_CIA402_STEPPER:
+                raise BusError(f"{d.joint} (node {d.node_id}) is not a KYCT CiA 402 drive "
+                               f"(vendor 0x{vendor:08X}, device type 0x{device_type:08X})")
+
+    def drive_settings(self, j: int) -> list[Setting]:
+        """What joint ``j``'s drive must hold before it is enabled (docs/protocol.md §12)."""
+        joint, d, st = JOINTS[j], self.drives[j], self.settings
+        ident = joint.identity
+        stroke = d.scaling.to_counts(st.strokes_mm_deg[j])
+        out = [
+            Setting(od.IDENTITY, od.IDENTITY_VENDOR_ID, ident.vendor_id, "vendor id", True),
+            Setting(od.IDENTITY, od.IDENTITY_PRODUCT_CODE, ident.product_code, "product code",
+                    True),
+            Setting(od.IDENTITY, od.IDENTITY_REVISION, ident.revision, "revision", True),
+        ]
+        out += [Setting(index, sub, value, "scaling")
+                for (index, sub), value in joint.scaling.objects().items()]
+        out += [
+            Setting(od.SOFTWARE_POSITION_LIMIT, od.SOFTWARE_POSITION_LIMIT_MIN, -stroke,
+                    "software position limit (min)"),
+            Setting(od.SOFTWARE_POSITION_LIMIT, od.SOFTWARE_POSITION_LIMIT_MAX, stroke,
+                    "software position limit (max)"),
+            # 6: ramp, then stay in QUICK STOP ACTIVE, energised. Every drive holds after a
+            # stop; the host itself releases the joints without hold_after_stop once it has
+            # seen them stand still. A drive that lost its host keeps holding.
+            Setting(od.QUICK_STOP_OPTION_CODE, 0, 6, "quick stop option code"),
+            Setting(od.PRODUCER_HEARTBEAT_TIME, 0, round(st.drive_heartbeat_period_s * 1000),
+                    "producer heartbeat time"),
+            Setting(od.CONSUMER_HEARTBEAT_TIME, 1,
+                    HOST_NODE_ID << 16 | round(st.host_heartbeat_timeout_s * 1000),
+                    "consumer heartbeat time (host)"),
+            Setting(od.FOLLOWING_ERROR_WINDOW, 0,
+                    d.scaling.to_counts(st.following_error_mm_deg[j]), "following error window"),
+            # docs/protocol.md §9, host rule 1: buffer >= lookahead + margin, TPDO1 each
+            # period, SYNC cycle.
+            Setting(od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_ACTUAL_SIZE,
+                    st.buffer_slots, "interpolation buffer size"),
+            Setting(od.TPDO_COMM_BASE, od.PDO_COMM_EVENT_TIMER,
+                    max(1, round(st.stream_period_s * 1000)), "TPDO1 event timer"),
+            Setting(od.COMMUNICATION_CYCLE_PERIOD, 0, DEFAULT_SYNC_CYCLE_US, "SYNC cycle"),
+        ]
+        return out
+
+    def configure(self) -> None:
+        """Check identity, write and read back every setting of every drive (before enable).
+
+        Raises:
+            BusError: naming the drive, the object, the expected and the found value.
+        """
+        for j, (d, node) in enumerate(zip(self.drives, self.nodes, strict=True)):
+            access = SdoAccess(JOINTS[j], node, d.node_id, SDO_TIMEOUT_S)
+            written = apply(access, self.drive_settings(j))
+            written += set_interpolation_period(access, self.settings.stream_period_us)
+            logger.debug("%s configured: %s", d.joint, ", ".join(written) or "as it was")
+
+    def read_brakes(self) -> None:
+        """Read every drive's holding brake (0x2050:01 fitted, :02 engage time) by SDO.
+
+        A drive without the object (SDO abort) has no brake the host can count on.
+
+        Raises:
+            BusError: a drive did not answer.
+        """
+        for d, node in zip(self.drives, self.nodes, strict=True):
+            try:
+                brake = node.sdo[od.HOLDING_BRAKE]
+                d.brake_fitted = bool(brake[od.HB_FITTED].raw)
+                d.brake_engage_s = int(brake[od.HB_ENGAGE_TIME_MS].raw) / 1000.0
+            except canopen.SdoAbortedError:
+                d.brake_fitted, d.brake_engage_s = False, 0.0
+            except canopen.SdoCommunicationError as err:
+                raise sdo_error(d, "holding brake read (0x2050)", err) from err

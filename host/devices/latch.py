@@ -1,6 +1,6 @@
 """The e-stop latch the drives keep (0x2060) and the orderly end of a command (0x1016:01).
 
-docs/protocol.md §11 and §3. SDO on the calling thread, like everything in ``axes.py``.
+docs/protocol.md §11 and §3. SDO on the calling thread, like every SDO access of ``Axes``.
 """
 
 from __future__ import annotations

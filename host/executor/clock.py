@@ -1,7 +1,7 @@
 """The stream clock: which slots are due, from the drives' own counters and frame timestamps.
 
 Pure arithmetic (no bus, no threads), unit-tested on its own. Times are bus time: wall-clock
-seconds on the time base of frame timestamps (:mod:`dockctl.host.transport.clock`).
+seconds on the time base of frame timestamps (:mod:`dockctl.host.transport.bus_clock`).
 
 The drives consume slot ``k`` at ``k * period`` after the start SYNC, by their own clock
 (docs/protocol.md §9). Each TPDO1 feedback frame carries the slot the drive applied in that

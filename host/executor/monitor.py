@@ -1,6 +1,6 @@
 """The monitors: what the host watches on the bus, each tripping E-STOP with its own reason.
 
-Two kinds, both on frame time (:mod:`dockctl.host.transport.clock`):
+Two kinds, both on frame time (:mod:`dockctl.host.transport.bus_clock`):
 
 * :class:`FeedbackMonitor` runs on the receive thread, once per feedback period: it assembles
   the eight TPDO1 frames of one period counter into one record, and during a stream compares it
@@ -31,7 +31,7 @@ from dockctl.host.executor.safety import Safety
 from dockctl.host.planning.kinematics import forward
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import EventKind, NullRecorder
-from dockctl.host.transport.clock import BusClock, wall_time_s
+from dockctl.host.transport.bus_clock import BusClock, wall_time_s
 from dockctl.protocol.cia402 import SW_INTERNAL_LIMIT_ACTIVE
 from dockctl.protocol.emcy import EmcyCode, EmcyReport, describe_emcy
 from dockctl.protocol.joints import JOINT_NAMES

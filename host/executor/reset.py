@@ -28,7 +28,7 @@ from dockctl.host.devices.configure import SdoAccess, apply
 from dockctl.host.devices.drive import RemoteDrive
 from dockctl.host.devices.latch import clear_estop_latches
 from dockctl.host.errors import BusError
-from dockctl.host.transport.clock import wall_time_s
+from dockctl.host.transport.bus_clock import wall_time_s
 from dockctl.protocol.cia402 import Command, OpMode, State
 from dockctl.protocol.emcy import describe_emcy
 from dockctl.protocol import objects as od

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from dockctl.host.devices.state import Machine
 from dockctl.host.recording import EventKind, NullRecorder
-from dockctl.host.transport.clock import wall_time_s
+from dockctl.host.transport.bus_clock import wall_time_s
 from dockctl.protocol.frames import ESTOP
 
 logger = logging.getLogger(__name__)

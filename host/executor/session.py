@@ -31,7 +31,7 @@ from dockctl.host.executor.stop_verify import brake_warnings, record_stop, stop_
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import Direction, EventKind, NullRecorder
 from dockctl.host.transport.bus import BusConfig, load_embedded_backend, open_bus
-from dockctl.host.transport.clock import wall_time_s
+from dockctl.host.transport.bus_clock import wall_time_s
 from dockctl.host.transport.link import CanLink
 from dockctl.protocol.cia402 import Command, OpMode, State
 from dockctl.protocol.frames import NmtState

@@ -26,7 +26,7 @@ from dockctl.host.executor.hold import (
     observe_holds,
 )
 from dockctl.host.recording import EventKind
-from dockctl.host.transport.clock import wall_time_s
+from dockctl.host.transport.bus_clock import wall_time_s
 from dockctl.protocol.frames import NmtCommandSpecifier
 from dockctl.protocol.joints import JOINTS
 

@@ -31,7 +31,7 @@ from dockctl.host.executor.start_check import check_stream_start
 from dockctl.host.planning.kinematics import forward, zero_support_points_mm
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import EventKind
-from dockctl.host.transport.clock import wall_time_s
+from dockctl.host.transport.bus_clock import wall_time_s
 from dockctl.protocol.cia402 import SW_IP_MODE_ACTIVE, SW_TARGET_REACHED, Command, OpMode
 from dockctl.protocol.frames import Sync
 from dockctl.protocol.timing import DEFAULT_SYNC_CYCLE_US, slots_for, sync_counter_after

@@ -3,7 +3,7 @@
 python-canopen provides the SDO client, NMT master and the receive thread (a ``can.Notifier``);
 dockctl replaces its single listener with one that, for every received frame, in this order:
 
-1. notes the frame's timestamp on the :class:`~dockctl.host.transport.clock.BusClock` (bus time,
+1. notes the frame's timestamp on the :class:`~dockctl.host.transport.bus_clock.BusClock` (bus time,
    receive backlog);
 2. drops the frames this host sent itself, which udp_multicast loops back (docs/testing.md):
    every id only a master sends (RPDOs, SDO requests) at once by id, the NMT, SYNC and host
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import can
 import canopen
 from dockctl.host.errors import BusError
-from dockctl.host.transport.clock import BusClock, wall_time_s
+from dockctl.host.transport.bus_clock import BusClock, wall_time_s
 from dockctl.protocol.cobid import HOST_NODE_ID, Function, cob_id
 
 logger = logging.getLogger(__name__)

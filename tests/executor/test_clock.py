@@ -7,7 +7,7 @@ import math
 import pytest
 
 from dockctl.host.executor.clock import BUFFER_GUARD_SLOTS, StreamClock, StreamTiming
-from dockctl.host.transport.clock import BusClock
+from dockctl.host.transport.bus_clock import BusClock
 
 PERIOD = 0.01
 

@@ -91,7 +91,7 @@ def test_a_silence_trips_only_if_it_lasts_while_the_host_runs():
     its receive thread then handles the queued frames at once. Only a silence that stays
     while the host runs (no frame handled for SILENCE_CONFIRM_S) trips."""
     from dockctl.host.executor.monitor import SILENCE_CONFIRM_S, Watchdog
-    from dockctl.host.transport.clock import BusClock
+    from dockctl.host.transport.bus_clock import BusClock
 
     limits = monitor_limits(load_machine_config())
     clock = BusClock()
