@@ -29,7 +29,8 @@ from dockctl.host.errors import DockctlError, MotionAborted
 
 COMMAND_MODULES = (
     "dockctl.host.cli.plan",
-    "dockctl.host.cli.machine",
+    "dockctl.host.cli.motion",
+    "dockctl.host.cli.drives",
     "dockctl.host.cli.replay",
     "dockctl.host.cli.fit",
     "dockctl.host.cli.study",

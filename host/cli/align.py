@@ -12,14 +12,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from dockctl.host.cli.args import parse_choice, parse_int
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``align`` sub-command."""
-    from dockctl.host.cli.machine import _common
+    from dockctl.host.cli.common import add_machine_arguments
 
     p = subparsers.add_parser("align", help="measure, fit and jog until within tolerance")
     p.add_argument("--measure", required=True, metavar="CMD",
@@ -29,39 +28,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--target", default="contact", help="align to the fitted contact pose "
                    "(default: after a dock) or to the standoff pose (before the insertion)")
     p.add_argument("--home", action="store_true", help="home first (always when embedded)")
-    _common(p)
+    add_machine_arguments(p)
     p.set_defaults(func=run_align)
 
 
 def run_align(args) -> int:
     """Parse, align, print."""
-    from dockctl.host.cli.machine import _configs, _open_recording, _recording, _say, _session
-    from dockctl.host.executor.fit_dock import align_measured, align_settings
+    from dockctl.host.cli.common import command_run, configs
+    from dockctl.host.executor.commands import align_command
+    from dockctl.host.executor.fit_dock import align_settings
     from dockctl.host.fitting import AlignTarget
-    from dockctl.host.transport.bus import bus_from_args
 
-    mech, cfg = _configs(args)
+    mech, cfg = configs(args)
     iterations = None if args.max_iterations is None else \
         parse_int(args.max_iterations, "max-iterations", 1, 100)
     target = AlignTarget(parse_choice(args.target, "target", ("contact", "standoff")))
     settings = align_settings(cfg.fitting, iterations, target)
-    bus = bus_from_args(args)
-    rec = _open_recording(args, "align", cfg, mech, {"bus": bus.describe(),
-                                                      "measure": args.measure})
-    with _recording(rec) as guard:
-        with _session(args, bus, cfg, mech, rec) as s:
-            result = align_measured(s, args.measure, settings, Path(guard.path).with_suffix(""),
-                                    cfg.fitting.measure_timeout_s, args.home,
-                                    say=lambda text: _say(args, text))
-    out = dict(result.to_json(), recording=guard.path)
+    run = align_command(command_run(args, mech, cfg), args.measure, settings, args.home)
+    result = run.detail
+    out = run.to_json()
     if args.json:
         print(json.dumps(out))
     else:
         for it in result.iterations:
             print(f"measurement {it.index}: error {it.error_mm:.4f} mm / {it.error_deg:.5f} deg"
                   f"{' -> jogged' if it.jogged else ''}")
-        print(f"recording: {guard.path}")
-    guard.check()
+        print(f"recording: {run.recording}")
+    run.check()
     if not result.converged:
         last = result.iterations[-1]
         print(f"dockctl align: not within {settings.tolerance_mm:g} mm / "

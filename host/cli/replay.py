@@ -15,20 +15,21 @@
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import math
 import sys
 import time
 from typing import Any
 
-import can
-from dockctl.host.errors import BusError, InputError
-from dockctl.host.recording import Direction, Recording, read_recording
-from dockctl.host.recording.analysis import check_window, compare, summary, window_mask
+from dockctl.host.errors import InputError
+from dockctl.host.executor.can_replay import replay_can
+from dockctl.host.recording import Recording, read_recording
+from dockctl.host.recording.analysis import check_window, compare, summary
 from dockctl.host.recording.channels import TOPIC_CAN, TOPIC_SCENE
 from dockctl.host.recording.live import add_live_argument, advertise_file, play, start_live
+from dockctl.host.cli.recording_text import format_compare, format_summary, json_text
 from dockctl.host.recording.reader import ALL_TOPICS
+from dockctl.host.transport.bus import resolve_bus
 
 logger = logging.getLogger(__name__)
 
@@ -126,12 +127,10 @@ def run_replay(args: argparse.Namespace) -> int:
             "(a faster replay would exceed the recorded velocity/acceleration/jerk limits)"
         )
     if args.execute:
-        from dockctl.host.cli.machine import execute_recording
-
         rec = read_recording(args.file)
         check_window(rec, args.start_s, args.end_s)
-        result = execute_recording(args, rec)
-        print(_json(result) if args.json else
+        result = _execute(args, rec)
+        print(json_text(result) if args.json else
               f"replayed {result['segments']} segment(s), {result['duration_s']:.2f} s at rate "
               f"{args.rate:g}; recording {result['recording']}")
         return 0
@@ -158,12 +157,28 @@ def run_replay(args: argparse.Namespace) -> int:
     if args.live:
         result["live"] = _serve_live(args)
     if args.can:
-        result["can_replay"] = replay_can(rec, args)
+        result["can_replay"] = replay_can(rec, resolve_bus(
+            args.interface, args.channel, args.bitrate, getattr(args, "port", None)),
+            args.rate, args.start_s, args.end_s)
     if args.json:
-        print(_json(result))
+        print(json_text(result))
     else:
-        print(_format_summary(result))
+        print(format_summary(result))
     return 0
+
+
+def _execute(args: argparse.Namespace, rec: Recording) -> dict[str, Any]:
+    """``--execute``: the recording checked (before any bus is opened), then streamed again."""
+    from dockctl.host.cli.common import command_run, configs
+    from dockctl.host.executor.commands import replay_command
+    from dockctl.host.executor.replay import load_replay
+
+    mech, cfg = configs(args)
+    plan = load_replay(rec, mech, cfg.stream.period_s, float(args.rate), args.start_s,
+                       args.end_s)
+    result = replay_command(command_run(args, mech, cfg), plan, str(rec.path), args.home)
+    result.check()
+    return result.to_json()
 
 
 _SUMMARY_TOPICS = tuple(t for t in ALL_TOPICS if t not in (TOPIC_CAN, TOPIC_SCENE))
@@ -185,168 +200,10 @@ def _serve_live(args: argparse.Namespace) -> dict[str, Any]:
         server.close()
 
 
-def _clean(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
-def _json(result: dict[str, Any]) -> str:
-    return json.dumps(_clean(result), indent=2, allow_nan=False)
-
-
-def _open_bus(args: argparse.Namespace) -> can.BusABC:
-    """Open the bus named by --interface/--channel/--bitrate/--port or python-can's config.
-
-    Raises:
-        InputError: no bus named (--can replays onto a real or shared bus).
-        BusError: the bus cannot be opened.
-    """
-    from dockctl.host.transport.bus import open_bus, resolve_bus
-
-    config = resolve_bus(args.interface, args.channel, args.bitrate, getattr(args, "port", None))
-    if config.embedded:
-        raise InputError("--can needs a bus: --interface/--channel (or python-can's "
-                         "configuration)")
-    return open_bus(config)
-
-
-def replay_can(rec: Recording, args: argparse.Namespace) -> dict[str, Any]:
-    """Send the recorded tx frames in the window with their timing scaled by ``args.rate``.
-
-    Returns:
-        ``{"frames_sent": n, "duration_s": wall time}``.
-
-    Raises:
-        BusError: the bus cannot be opened or a send fails.
-    """
-    frames = [f for f in rec.can_frames if f.direction is Direction.TX]
-    if args.start_s is not None or args.end_s is not None:
-        import numpy as np
-
-        times = np.array([f.log_time_ns for f in frames], dtype=np.int64)
-        mask = window_mask(times, rec, args.start_s, args.end_s)
-        frames = [f for f, keep in zip(frames, mask, strict=True) if keep]
-    bus = _open_bus(args)
-    sent = 0
-    t_start = time.perf_counter()
-    try:
-        if frames:
-            h0 = frames[0].host_time_s
-            for frame in frames:
-                due = t_start + (frame.host_time_s - h0) / args.rate
-                delay = due - time.perf_counter()
-                if delay > 0:
-                    time.sleep(delay)
-                bus.send(frame.to_message())
-                sent += 1
-    except can.CanError as err:
-        raise BusError(f"sending frame {sent + 1} of {len(frames)} failed: {err}") from err
-    finally:
-        bus.shutdown()
-    return {"frames_sent": sent, "duration_s": time.perf_counter() - t_start, "rate": args.rate}
-
-
-def _num(value: float | None, fmt: str = ".4g") -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    return format(value, fmt)
-
-
-def _format_summary(r: dict[str, Any]) -> str:
-    lines = [f"recording {r['path']}"]
-    meta = r["metadata"]
-    if meta:
-        lines.append(
-            f"  made by dockctl {meta.get('version', '?')} {meta.get('verb', '?')}"
-            f" at {meta.get('started_utc', '?')}: {meta.get('command_line', '')}"
-        )
-    lines.append(f"  duration {r['duration_s']:.3f} s, {r['messages_read']} messages")
-    if r["window_s"]:
-        a, b = r["window_s"]
-        lines.append(f"  window {_num(a)} s .. {_num(b) if b is not None else 'end'} s")
-    if r["salvaged"]:
-        lines.append(
-            f"  SALVAGED: {r['salvage_reason']}; read {r['messages_read']} messages from "
-            f"{r['bytes_read']} of {r['size_bytes']} bytes"
-        )
-    lines.append("channels:")
-    lines += [f"  {topic:<18} {n:>8}" for topic, n in r["channels"].items()]
-    track = r["tracking"]
-    lines.append(f"tracking error (setpoint - feedback, {track['samples']} samples):")
-    lines.append(f"  {'joint':<8} {'max |err|':>11} {'RMS':>11}")
-    for field, s in track["error"].items():
-        joint, unit = field.split("_")
-        lines.append(
-            f"  {joint:<8} {_num(s['max_abs']):>7} {unit:<3} {_num(s['rms']):>7} {unit:<3}"
-        )
-    lines.append(f"events ({len(r['events'])}):")
-    for e in r["events"]:
-        extra = [f"state={e['state']}"] if e["state"] else []
-        extra += [f"joint={e['joint']}"] if e["joint"] else []
-        tail = f" ({', '.join(extra)})" if extra else ""
-        lines.append(f"  {e['t_s']:9.3f} s  {e['kind']:<8} {e['reason']}{tail}")
-    if "plot" in r:
-        lines.append(f"plot: {r['plot']}")
-    if "export" in r:
-        e = r["export"]
-        lines.append(f"exported {e['frames']} frames to {e['path']}")
-    if "live" in r:
-        lv = r["live"]
-        lines.append(f"live: {lv['messages_sent']} messages served on {lv['url']}"
-                     + ("" if lv["viewer"] else " (no viewer subscribed)"))
-    if "can_replay" in r:
-        c = r["can_replay"]
-        lines.append(
-            f"sent {c['frames_sent']} tx frames in {c['duration_s']:.3f} s (rate {c['rate']:g})"
-        )
-    return "\n".join(lines)
-
-
-# -- compare ----------------------------------------------------------------------------------
 def run_compare(args: argparse.Namespace) -> int:
     """Run ``dockctl compare``."""
     a = read_recording(args.a, topics=_SUMMARY_TOPICS)
     b = read_recording(args.b, topics=_SUMMARY_TOPICS)
     result = compare(a, b)
-    print(_json(result) if args.json else _format_compare(result))
+    print(json_text(result) if args.json else format_compare(result))
     return 0
-
-
-def _format_compare(r: dict[str, Any]) -> str:
-    d = r["duration_s"]
-    lines = [
-        f"A {r['a']}",
-        f"B {r['b']}",
-        f"duration A {d['a']:.3f} s, B {d['b']:.3f} s, B - A {d['b_minus_a']:+.3f} s",
-    ]
-    for key in ("a", "b"):
-        if r["salvaged"][key]:
-            lines.append(f"  {key.upper()} was salvaged (truncated file)")
-    lines.append(
-        f"feedback difference A - B on a common time base ({r['common_samples']} samples):"
-    )
-    fa, fb, fd = (r["final_feedback"][k] for k in ("a", "b", "b_minus_a"))
-    lines.append(
-        f"  {'joint':<6} {'max |diff|':>10} {'RMS':>10} {'final A':>10} {'final B':>10}"
-        f" {'B - A':>10}"
-    )
-    for field, s in r["feedback_difference"].items():
-        joint, unit = field.split("_")
-        lines.append(
-            f"  {joint:<6} {_num(s['max_abs']):>10} {_num(s['rms']):>10} {_num(fa[field]):>10}"
-            f" {_num(fb[field]):>10} {_num(fd[field]):>10} {unit}"
-        )
-    for key, title in (("events_only_in_a", "only in A"), ("events_only_in_b", "only in B")):
-        events = r[key]
-        lines.append(f"events {title} ({len(events)}):")
-        for e in events:
-            joint = f" joint={e['joint']}" if e["joint"] else ""
-            state = f" state={e['state']}" if e["state"] else ""
-            count = f" ×{e['count']}" if e["count"] > 1 else ""
-            lines.append(f"  {e['kind']:<8} {e['reason']}{state}{joint}{count}")
-    return "\n".join(lines)
