@@ -81,24 +81,41 @@ def _check_source(rec: Recording) -> None:
                          "a recording that may end mid-motion")
 
 
+#: Weights giving a stream's rest start from its slots 1..3: the position ``c`` of
+#: ``q(t) = c + j t³/6 + s t⁴/24`` (at rest at t = 0: no velocity, no acceleration) through
+#: slots 1, 2 and 3 (times 1, 2, 3 periods).
+_REST_START = np.linalg.solve(np.array([[1.0, k**3 / 6.0, k**4 / 24.0] for k in (1, 2, 3)]).T,
+                              np.array([1.0, 0.0, 0.0]))
+
+
 def _without_start_step(p: np.ndarray, dt_s: float, mech: Mechanism, what: str) -> np.ndarray:
-    """The recorded stream with slot 0 (the measured position of that run, within
-    quantisation of its plan) replaced by slot 1: a stream's slot 0 is where the drives stood,
-    and the replay's own is where they stand then (the stream's start check takes it).
+    """The recorded stream with slot 0 replaced by where its motion starts from rest.
+
+    A stream's slot 0 is where the drives stood (older recordings: the measured position of
+    that run, within quantisation of its plan), and a replay's own slot 0 is where the drives
+    stand then (the stream's start check takes it). Slot 0 is checked for a step against the
+    rest start its slots 1..3 imply (``_REST_START``: exact to the plan's fifth derivative,
+    nanometres), and that rest start is what the limits are checked from: replacing slot 0 by
+    slot 1 instead would put a jerk of (slot 2 − slot 1)/T³ at the start of a plan at its
+    jerk limit.
 
     Raises:
-        InputError: slot 0 is farther from slot 1 than quantisation plus one slot at the
-            velocity limit (a step).
+        InputError: slot 0 is farther from the rest start than quantisation plus one slot at
+            the velocity limit (a step).
     """
+    out = np.array(p, dtype=float)
+    if len(out) < 4:
+        return out
+    start = _REST_START @ out[1:4]
     tol = np.array([START_STEP_DEG if j.unit == "deg" else START_STEP_MM for j in JOINTS])
     allowed = tol + mech.limits_array()[1] * dt_s
-    lead = np.abs(p[1] - p[0])
+    lead = np.abs(start - out[0])
     if (lead > allowed).any():
         j = int(np.argmax(lead - allowed))
         raise InputError(f"{what} starts with a step: {JOINT_NAMES[j]} {lead[j]:.3f} "
-                         f"{JOINTS[j].unit} from slot 0 to slot 1 (at most {allowed[j]:.3f})")
-    out = np.array(p, dtype=float)
-    out[0] = out[1]
+                         f"{JOINTS[j].unit} from slot 0 to where slot 1 moves from (at most "
+                         f"{allowed[j]:.3f})")
+    out[0] = start
     return out
 
 
