@@ -50,7 +50,7 @@ pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
 SHIPPED = ROOT / "configs" / "virtual-drives.yaml"
 NEGATIVE_LIMIT = Injection(6, 1, 1)  # 0x2020:06 bit 0: the negative limit switch
 AXIS_PHYSICS, TRUE_POSITION = 0x2030, 9
-#: the brief's bound: a lift moves less than this after a stop
+#: the product's bound (docs/reliability.md): a lift moves less than this after a stop
 HELD_MM = 0.5
 AFTER_STOP_S = 2.0
 REACH_MM = (30.0, 10.0, 8.0)  # a dock of ~5 s that moves the lifts (z)
