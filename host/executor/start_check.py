@@ -28,6 +28,9 @@ from dockctl.protocol.joints import JOINT_NAMES, JOINTS
 #: ten 0.0004° counts for the rotary tables, deg.
 START_STEP_MM = 0.02
 START_STEP_DEG = 0.004
+#: How far the two roll tables may disagree at rest: they turn one rigid segment, so after
+#: homing they read the same within a few counts; ten times the start step, deg.
+ROLL_TOLERANCE_DEG = 10 * START_STEP_DEG
 #: Rounding head-room on the derivative limits (relative).
 LIMIT_HEADROOM = 1e-6
 _KINDS = ("velocity", "acceleration", "jerk")
@@ -89,6 +92,12 @@ def check_stream_start(mech: Mechanism, measured: np.ndarray, setpoints: np.ndar
             f"not starting: the measured joints are no rigid segment (support points "
             f"{span_err:+.2f} mm off their {span:.0f} mm, tolerance {rigid_tolerance_mm:g} mm): "
             f"a joint's position is wrong; {_recover(off)}")
+    roll_err = float(np.asarray(fk.roll_mismatch_deg))
+    if roll_err > ROLL_TOLERANCE_DEG:
+        raise MotionAborted(
+            f"not starting: the roll tables J4 and J8 disagree by {roll_err:.3f} deg (they turn "
+            f"one rigid segment; tolerance {ROLL_TOLERANCE_DEG:g} deg): a joint's position is "
+            f"wrong; {_recover([3])}")
     if (step > tol).any():
         off = [int(j) for j in np.nonzero(step > tol)[0]]
         named = ", ".join(f"{JOINT_NAMES[j]} {step[j]:.3f} {JOINTS[j].unit}" for j in off)

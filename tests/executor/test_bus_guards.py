@@ -86,6 +86,17 @@ def test_a_glitched_idle_joint_is_refused_before_anything_moves(mech, glitch_mm,
     assert words in text and "J1" in text and "dockctl home --joints J1,J5" in text
 
 
+def test_roll_tables_that_disagree_at_rest_are_refused_before_anything_moves(mech):
+    measured = _rigid(mech)
+    measured[3] += 0.6  # J4's encoder jumped while it was disabled: a pitch-free, rigid pose
+    with pytest.raises(MotionAborted) as err:
+        check_stream_start(mech, measured, _plan_from(mech, measured), PERIOD_S, 2.0)
+    text = str(err.value)
+    assert "J4 and J8 disagree by 0.600 deg" in text and "dockctl home --joints J4,J8" in text
+    measured[3] -= 0.6 - 0.0008  # two counts apart: the same segment
+    check_stream_start(mech, measured, _plan_from(mech, measured), PERIOD_S, 2.0)
+
+
 def test_a_step_written_over_slot_0_is_refused_by_its_speed(mech):
     """What dock did: slot 0 = the measured joints, slot 1 on = the rigid plan."""
     rigid = _rigid(mech)
