@@ -144,8 +144,8 @@ def _at_idle(row: Row, rig: Rig, name: str, res):
     """Applied while no command runs, the drives homed; then (J1 and process rows) ``status``,
     then a dock with the fault present."""
     if rig.prepare(name):  # homed before the fault: the dock it hits does not home
-        hm = run_dockctl(["home", *rig.machine, *bus_args(rig.axes.port)], rig.out,
-                         f"{name}-home", 120)
+        hm = run_dockctl(["home", *rig.machine, *bus_args(rig.axes.port), "--record",
+                          str(rig.out / f"{name}-home.mcap")], rig.out, f"{name}-home", 120)
         assert hm.rc == 0, f"homing before the idle row: {hm.stderr}{hm.diagnosis}"
         rig.axes.homed = True
     home: list[str] = []

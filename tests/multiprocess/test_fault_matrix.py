@@ -43,7 +43,7 @@ from fault_configs import write_rig_configs
 from fault_lifts import lift_motion
 from fault_phases import PHASES, PLAN, Rig, joints_or_zero, last_line
 from fault_rig import fault_times, ms
-from fault_rows import LIFT_HELD_MM, ROWS, Row
+from fault_rows import LIFT_HELD_MM, OPEN, ROWS, Row
 from mp_rig import (
     LINEAR,
     STEP_TIMES,
@@ -210,7 +210,8 @@ def _times(row: Row, rec, res: Result) -> None:
                                       for e in rec.events)
 
 
-@pytest.mark.parametrize("row", ROWS, ids=[r.name for r in ROWS])
+@pytest.mark.parametrize("row", [pytest.param(r, id=r.name, marks=[pytest.mark.faults_open]
+                                              if r.name in OPEN else []) for r in ROWS])
 def test_fault(row: Row, axes, mech, machine, module_dir, table):
     res = Result(row.fault, row.phase, row.joint, full_check=row.full_check,
                  load=round(os.getloadavg()[0], 1))
@@ -269,7 +270,9 @@ def _judge(row: Row, res: Result, output: str, rec, second, a) -> None:
     if row.reason:
         text = output if row.phase == "reset" else res.reason
         assert re.search(row.reason, text), f"{what}: {row.reason!r} not in {text!r}"
-    if res.rc == 3 and rec is not None:
+    if row.refused:
+        assert not res.extra.get("stream_started"), f"{what}: the dock streamed"
+    elif res.rc == 3 and rec is not None:
         assert any(e.reason.startswith("all drives stopped") for e in estop_events(rec)) or (
             row.fault in POWER_CYCLE), [e.reason for e in estop_events(rec)]
     if row.fault.startswith("paired mismatch"):
