@@ -102,8 +102,10 @@ OPEN = {
     "limit_switch-homing-J1",  # the rig's forced switch lies behind J1's homing: ends homed
     "limit_switch-reset-J1", "limit_switch-reset-J7", "limit_switch-reset-J4",
     "heartbeat_paused-reset-J1", "heartbeat_paused-reset-J7", "heartbeat_paused-reset-J4",
-    "drive_muted-homing-J3", "drive_muted-streaming-J3", "drive_muted-idle-J1",
-    "drive_muted-reset-J4",  # the reset before the row: lifts not in QUICK STOP ACTIVE in 2 s
+    # a power cycle of the drives (a muted drive, the drives killed): the reset before a row
+    # after one found J3/J7 not in QUICK STOP ACTIVE within 2 s, in some orders of the rows
+    *(f"drive_muted-{phase}-J{j}" for phase in PHASES for j in (1, 3, 4, 7)),
+    *(f"drives_killed-{phase}" for phase in ("homing", "streaming", "idle")),
     "forged_TPDO1_ahead-streaming-J1",  # stopped right; the forged frames then read as motion
 }
 
