@@ -3,8 +3,12 @@
 The procedure commands no drive before it has heard that drive's own report:
 
 1. one master per bus: listen first, refuse (exit 4) when another host is heard, then the
-   heartbeats and the identity of all eight (:meth:`Axes.connect`), and the drives' watch of
-   this host's heartbeat (0x1016:01) switched on again;
+   heartbeats and the identity of all eight (:meth:`Axes.connect`), and every drive's
+   configuration checked and written again where it differs (:meth:`Axes.configure`): a drive
+   that rebooted (NMT reset node, a power cycle) has its defaults back, among them the quick
+   stop option 2 (ramp, then power off), which would de-energise a lift right after step 3
+   put it in QUICK STOP ACTIVE; the drives' watch of this host's heartbeat (0x1016:01) is
+   switched on again with it;
 2. NMT Start, then wait for each drive's TPDO2 stamped after it (the drive sends one at
    once on entering OPERATIONAL, and every 0x1801:05 ms);
 3. per drive, from the state it reported: a joint with ``hold_after_stop`` (a lift under
@@ -14,8 +18,9 @@ The procedure commands no drive before it has heard that drive's own report:
    holding; a drive in FAULT gets a fault reset (bit 7 rising, 15); the other joints end in
    SWITCH ON DISABLED (12 from QUICK STOP ACTIVE, 9 / 10 / 7 from the enabled states). The mode
    byte of every frame is the mode the drive reported, so no frame changes a mode;
-4. each drive's final state is taken from its own report after the command, then the e-stop
-   latch 0x2060 is cleared on every drive.
+4. each drive's final state is taken from its own report after the command, and a lift's
+   from a report after that (still QUICK STOP ACTIVE, not only passing through it), then the
+   e-stop latch 0x2060 is cleared on every drive.
 """
 
 from __future__ import annotations
@@ -23,17 +28,14 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-from dockctl.host.devices.axes import SDO_TIMEOUT_S, Axes
-from dockctl.host.devices.configure import SdoAccess, apply
+from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.drive import RemoteDrive
 from dockctl.host.devices.latch import clear_estop_latches
 from dockctl.host.errors import BusError
 from dockctl.host.transport.bus_clock import wall_time_s
 from dockctl.protocol.cia402 import Command, OpMode, State
 from dockctl.protocol.emcy import describe_emcy
-from dockctl.protocol import objects as od
 from dockctl.protocol.frames import NmtCommandSpecifier
-from dockctl.protocol.joints import JOINTS
 
 logger = logging.getLogger(__name__)
 
@@ -129,12 +131,20 @@ def _hold(axes: Axes, lifts: list[RemoteDrive], failures: dict[str, str]) -> Non
           State.QUICK_STOP_ACTIVE, failures)  # transition 11: holding
 
 
-def _watch_host(axes: Axes) -> None:
-    """0x1016:01 as at connect (an orderly end switched it off): a reset process that dies
-    half-way is caught by the drives like any other host."""
-    for j, (d, node) in enumerate(zip(axes.drives, axes.nodes, strict=True)):
-        access = SdoAccess(JOINTS[j], node, d.node_id, SDO_TIMEOUT_S)
-        apply(access, [s for s in axes.drive_settings(j) if s.index == od.CONSUMER_HEARTBEAT_TIME])
+def _still_holding(axes: Axes, lifts: list[RemoteDrive], failures: dict[str, str]) -> None:
+    """Each lift's next report after the hold step must still say QUICK STOP ACTIVE: a drive
+    whose quick stop option powers off after the ramp passes through that state only."""
+    since = wall_time_s()
+    for d in lifts:
+        try:
+            d.wait_for(lambda x: _reported_after(x, since), axes.settings.state_timeout_s,
+                       "a report after QUICK STOP ACTIVE")
+        except BusError as err:
+            failures[d.joint] = str(err)
+            continue
+        if d.state is not State.QUICK_STOP_ACTIVE:
+            failures[d.joint] = (f"{d.joint} (node {d.node_id}): {d.state.value} after QUICK "
+                                 "STOP ACTIVE: not holding")
 
 
 def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveReset]:
@@ -145,7 +155,7 @@ def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveRes
             commanded state (named; the drives already handled keep their state).
     """
     axes.connect()
-    _watch_host(axes)
+    axes.configure()  # 0x1016:01 too: a reset that dies half-way is caught like any host
     started = wall_time_s()
     axes.nmt(NmtCommandSpecifier.START)
     found: dict[str, State | None] = {}
@@ -162,7 +172,9 @@ def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveRes
     heard = [d for d in axes.drives if found[d.joint] is not None]
     _fault_reset(axes, _in(heard, State.FAULT), failures)
     ok = [d for d in heard if d.joint not in failures]
-    _hold(axes, [d for j, d in enumerate(axes.drives) if hold_after_stop[j] and d in ok], failures)
+    lifts = [d for j, d in enumerate(axes.drives) if hold_after_stop[j] and d in ok]
+    _hold(axes, lifts, failures)
+    _still_holding(axes, [d for d in lifts if d.joint not in failures], failures)
     # 12 / 9 / 10 / 7 to SWITCH ON DISABLED; in SWITCH ON DISABLED the same word clears a
     # latched e-stop (0x603F) without a transition
     _step(axes, [d for j, d in enumerate(axes.drives) if not hold_after_stop[j] and d in ok],

@@ -194,6 +194,40 @@ def test_reset_fault_resets_a_faulted_drive_and_keeps_the_lifts(axes, mech, modu
         sdo_download(axes.port, 1, ABORT_CONNECTION_OPTION_CODE, 0, 3, 2)
 
 
+def _nmt_frame(port: int, command: int, node: int) -> None:
+    bus = open_bus(port)
+    try:
+        bus.send(can.Message(arbitration_id=0x000, data=bytes([command, node]),
+                             is_extended_id=False))
+    finally:
+        bus.shutdown()
+
+
+def test_reset_after_the_lifts_rebooted_leaves_them_holding(axes, module_dir):
+    """A drive that rebooted (NMT reset node, a power cycle) lost its configuration: its quick
+    stop option is back at the default 2 (ramp, then power off). The reset writes the
+    configuration again before it enables anything, so the lifts stay in QUICK STOP ACTIVE,
+    still so 2 s after the reset ended, and do not sink."""
+    prepare(axes, module_dir, "reboot")
+    _estop_frame(axes.port)
+    time.sleep(0.3)
+    for node in (3, 7):
+        _nmt_frame(axes.port, 0x81, node)  # reset node: every object back to its default
+    time.sleep(0.5)  # boot-up
+    axes.homed = False  # a rebooted stepper forgets its place
+    r, heard, statuswords = _reset_heard(axes, module_dir, "reboot-reset", after_s=2.0)
+    assert r.rc == 0, r.stderr + r.diagnosis
+    for j in LIFTS:
+        assert f"J{j + 1}: QUICK STOP ACTIVE, holding" in r.stdout, r.stdout
+        state = state_from_statusword(statuswords[j + 1])
+        assert state is State.QUICK_STOP_ACTIVE, f"J{j + 1} 2 s after the reset: {state}"
+        rows = heard[j + 1]
+        assert len(rows) > 100, f"J{j + 1}: only {len(rows)} TPDO1 frames heard"
+        sank = max(rows) - min(rows)
+        assert sank < LIFT_MOVE_MM, f"J{j + 1} moved {sank:.3f} mm during the reset"
+    print(f"reset after the lifts rebooted: {r.diagnosis}")
+
+
 def test_reset_beside_a_running_dock_is_refused_and_the_dock_goes_on(axes, mech, module_dir):
     home = prepare(axes, module_dir, "beside")
     here = joints_now(axes.port) if not home else np.zeros(8)
