@@ -38,6 +38,21 @@ class Homing:
     drives: list[RemoteDrive]
     nodes: list[canopen.RemoteNode]
 
+    def limit_switches(self, j: int) -> tuple[str, ...]:
+        """The limit switches joint ``j``'s drive reports active in 0x60FD (read by SDO):
+        ``("negative",)``, ``("positive",)``, both, or none.
+
+        Raises:
+            BusError: the drive did not answer or refused the read.
+        """
+        try:
+            bits = int(self.nodes[j].sdo[od.DIGITAL_INPUTS].raw)
+        except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
+            raise sdo_error(self.drives[j], "digital inputs (0x60FD) read", err) from err
+        return tuple(side for side, bit in (("negative", od.DI_NEGATIVE_LIMIT_SWITCH),
+                                            ("positive", od.DI_POSITIVE_LIMIT_SWITCH))
+                     if bits & bit)
+
     def write_homing(self, j: int, spec: HomingSpec) -> None:
         """0x6098, 0x6099, 0x609A, 0x607C of joint ``j`` by SDO (BaseNode402 never does)."""
         d, node = self.drives[j], self.nodes[j]

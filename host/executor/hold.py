@@ -75,6 +75,8 @@ class HoldVerdict:
         frames: feedback frames in the window.
         state: the CiA 402 state of the last frame (None: none, or not decodable).
         lift: the joint carries the segment's weight (a lift).
+        by: what the samples were: ``TPDO1`` frames, or ``SDO`` uploads (its TPDO1 had a
+            second producer, :mod:`.hold_sdo`).
     """
 
     joint: str
@@ -86,6 +88,7 @@ class HoldVerdict:
     frames: int
     state: str | None
     lift: bool = False
+    by: str = "TPDO1"
 
     @property
     def held(self) -> bool:
@@ -98,16 +101,19 @@ class HoldVerdict:
 
     def text(self) -> str:
         """``J3 held by brake``, ``J3 NOT HELD (moving -2.01 mm/s)``."""
+        via = "" if self.by == "TPDO1" else \
+            f" (read by {self.by}: its TPDO1 had a second producer)"
         if self.hold is Hold.NOT_HELD:
-            return f"{self.joint} NOT HELD (moving {self.speed_per_s:+.2f} {self.unit}/s)"
+            return (f"{self.joint} NOT HELD (moving {self.speed_per_s:+.2f} {self.unit}/s)"
+                    + via)
         if self.hold is Hold.NOT_VERIFIED:
-            return f"{self.joint} NOT VERIFIED (no feedback)"
-        return f"{self.joint} {self.hold.value}"
+            return f"{self.joint} NOT VERIFIED (no feedback)" + via
+        return f"{self.joint} {self.hold.value}" + via
 
     def to_json(self) -> dict:
         return {"hold": self.hold.value, f"speed_{self.unit}_s": round(self.speed_per_s, 4),
                 f"moved_{self.unit}": round(self.moved, 4), "window_s": round(self.window_s, 3),
-                "frames": self.frames, "state": self.state, "lift": self.lift}
+                "frames": self.frames, "state": self.state, "lift": self.lift, "by": self.by}
 
 
 def _state(statusword: int) -> State | None:

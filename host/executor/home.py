@@ -60,6 +60,21 @@ def _check_monitors(session: Session, scene: _SceneEvery | None = None) -> None:
         raise MotionAborted(session.safety.tripped.reason)
 
 
+def _check_switches(session: Session, group: Sequence[int]) -> None:
+    """No limit switch can be active at a home position (methods 17/18 home where their
+    switch releases, 19-22 on a home switch inside the stroke): one that reads active there
+    is stuck or miswired, and the stroke end it guards is unguarded.
+
+    Raises:
+        MotionAborted: naming the joint and the switch.
+    """
+    for j in group:
+        for side in session.axes.limit_switches(j):
+            raise MotionAborted(f"{JOINT_NAMES[j]}: homing failed: {side} limit switch active "
+                                "at the home position (a stuck switch or its wiring): check "
+                                "the switch before homing again")
+
+
 def home(session: Session, joints: Sequence[int] | None = None,
          progress: Callable[[str], None] | None = None) -> list[str]:
     """Home the given joints (all by default) in the configured sequence, then go to zero.
@@ -93,6 +108,7 @@ def home(session: Session, joints: Sequence[int] | None = None,
                 progress(f"homing {names}")
             rec.event(EventKind.HOMING, f"homing {names}")
             session.axes.home_group(group, abort, check=lambda: _check_monitors(session, scene))
+            _check_switches(session, group)
             done.extend(JOINT_NAMES[j] for j in group)
             rec.event(EventKind.HOMING, f"homed {names}")
         targets = {j: float(park[j]) for j in sorted(wanted)}

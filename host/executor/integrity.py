@@ -74,6 +74,9 @@ class BusIntegrity:
         self._lock = threading.Lock()
         self.armed = False
         self.finding: str | None = None
+        #: joints whose TPDO1 has had a second producer this session: their frames cannot
+        #: be believed (the stop judges their hold by SDO)
+        self.forged_joints: set[str] = set()
 
     def arm(self) -> None:
         """From now on the bus is this host's (called once connect found no other master)."""
@@ -117,6 +120,8 @@ class BusIntegrity:
         if counter != last.counter and (advanced or not close):
             return None
         joint = self._joint[node]
+        with self._lock:
+            self.forged_joints.add(joint)
         can_id = _TPDO1_BASE + node
         gap_ms = (stamp - last.stamp_s) * 1000.0
         return (f"second transmitter on the bus: two TPDO1 from {joint} (node {node}) "

@@ -19,8 +19,9 @@ The procedure commands no drive before it has heard that drive's own report:
    SWITCH ON DISABLED (12 from QUICK STOP ACTIVE, 9 / 10 / 7 from the enabled states). The mode
    byte of every frame is the mode the drive reported, so no frame changes a mode;
 4. each drive's final state is taken from its own report after the command, and a lift's
-   from a report after that (still QUICK STOP ACTIVE, not only passing through it), then the
-   e-stop latch 0x2060 is cleared on every drive.
+   from a report after that (still QUICK STOP ACTIVE, not only passing through it); each
+   drive's active limit switches are read (0x60FD) and named; a drive whose heartbeat was
+   lost meanwhile fails the reset; then the e-stop latch 0x2060 is cleared on every drive.
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ class DriveReset:
         left: the state reported after the last command (None: no report).
         error: 0x603F reported with ``left`` (0 = no error).
         holding: the joint is to hold (``hold_after_stop``) and reported an energised state.
+        limits: the limit switches the drive reported active (0x60FD), e.g. ``positive``.
     """
 
     joint: str
@@ -60,11 +62,12 @@ class DriveReset:
     left: State | None
     error: int
     holding: bool
+    limits: tuple[str, ...] = ()
 
     def to_json(self) -> dict:
         return {"joint": self.joint, "found": self.found.value if self.found else None,
                 "left": self.left.value if self.left else None, "error_code": self.error,
-                "holding": self.holding}
+                "holding": self.holding, "limit_switches": list(self.limits)}
 
     def line(self) -> str:
         if self.found is None:
@@ -73,6 +76,8 @@ class DriveReset:
         text = f"{self.joint}: {left}" + (", holding" if self.holding else "")
         if self.error:
             text += f", {describe_emcy(self.error)}"
+        for side in self.limits:
+            text += f", {side} limit switch active: move it off the switch first"
         return text + f" (found {self.found.value})"
 
 
@@ -147,6 +152,28 @@ def _still_holding(axes: Axes, lifts: list[RemoteDrive], failures: dict[str, str
                                  "STOP ACTIVE: not holding")
 
 
+def _limit_switches(axes: Axes, failures: dict[str, str]) -> list[tuple[str, ...]]:
+    """Each drive's active limit switches (0x60FD). A reset stands still, so a drive reports
+    no limit by EMCY; the reset still succeeds (a machine left latched could not be moved off
+    the switch) and names the switch in the drive's line."""
+    out: list[tuple[str, ...]] = []
+    for j, d in enumerate(axes.drives):
+        try:
+            out.append(axes.limit_switches(j))
+        except BusError as err:
+            failures[d.joint] = str(err)
+            out.append(())
+    return out
+
+
+def _still_heard(axes: Axes, failures: dict[str, str]) -> None:
+    """A drive whose heartbeat stopped during the reset is not watched: it keeps its latch."""
+    for d in axes.drives:
+        if not axes.alive(d):
+            failures[d.joint] = (f"{d.joint} (node {d.node_id}): no heartbeat since "
+                                 "the reset began")
+
+
 def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveReset]:
     """The reset procedure (module docstring).
 
@@ -179,9 +206,11 @@ def reset_drives(axes: Axes, hold_after_stop: tuple[bool, ...]) -> list[DriveRes
     # latched e-stop (0x603F) without a transition
     _step(axes, [d for j, d in enumerate(axes.drives) if not hold_after_stop[j] and d in ok],
           Command.DISABLE_VOLTAGE, State.SWITCH_ON_DISABLED, failures)
+    limits = _limit_switches(axes, failures)
+    _still_heard(axes, failures)
     out = [DriveReset(d.joint, found[d.joint], d.state if found[d.joint] else None,
                       int(getattr(d.error_code, "value", d.error_code)),
-                      hold_after_stop[j] and d.state in _ENERGISED)
+                      hold_after_stop[j] and d.state in _ENERGISED, limits[j])
            for j, d in enumerate(axes.drives)]
     if failures:
         raise ResetIncomplete(out, "; ".join(failures.values()))

@@ -253,7 +253,8 @@ class Session:
         released: list[str] = []
         verdicts: list[HoldVerdict] = []
         if self.axes.nodes:
-            released, verdicts = verify_stop(self.axes, self.cfg, self.link.clock)
+            released, verdicts = verify_stop(self.axes, self.cfg, self.link.clock,
+                                             frozenset(self.integrity.forged_joints))
         self.stop_verdicts = verdicts
         alarm = record_stop(self.recorder, verdicts, missing, earlier, latency, released,
                             connected=bool(self.axes.nodes))

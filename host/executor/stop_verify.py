@@ -25,6 +25,7 @@ from dockctl.host.executor.hold import (
     lift_alarm,
     observe_holds,
 )
+from dockctl.host.executor.hold_sdo import sdo_hold
 from dockctl.host.recording import EventKind
 from dockctl.host.transport.bus_clock import wall_time_s
 from dockctl.protocol.frames import NmtCommandSpecifier
@@ -50,13 +51,16 @@ def _watches(axes, cfg, window_s: float) -> list[HoldWatch]:
             for j, d in enumerate(axes.drives)]
 
 
-def verify_stop(axes, cfg, clock) -> tuple[list[str], list[HoldVerdict]]:
+def verify_stop(axes, cfg, clock, forged: frozenset[str] = frozenset()
+                ) -> tuple[list[str], list[HoldVerdict]]:
     """NMT start, settle, release the joints not held, then judge each joint's hold.
 
     Args:
         axes: the connected drives.
         cfg: the machine configuration (``stop`` section).
         clock: the link's bus clock.
+        forged: joints whose TPDO1 had a second producer: judged on SDO uploads instead
+            (:mod:`.hold_sdo`).
 
     Returns:
         (the joints disabled, one verdict per joint in joint order).
@@ -73,8 +77,11 @@ def verify_stop(axes, cfg, clock) -> tuple[list[str], list[HoldVerdict]]:
     released = axes.disable(hold=cfg.stop.hold_after_stop)
     after_s = wall_time_s()
     window_s = cfg.stop.hold_window_s
-    verdicts = observe_holds(axes.drives, _watches(axes, cfg, window_s), after_s, clock,
+    watches = _watches(axes, cfg, window_s)
+    verdicts = observe_holds(axes.drives, watches, after_s, clock,
                              RELEASE_SETTLE_S, RELEASE_SETTLE_S + window_s + backlog_s + 1.0)
+    verdicts = [sdo_hold(d, node, w) if d.joint in forged else v
+                for d, node, w, v in zip(axes.drives, axes.nodes, watches, verdicts, strict=True)]
     for v in verdicts:
         logger.info("after the stop: %s", v.text())
     return released, verdicts

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,7 +18,10 @@ from dockctl.host.executor.hold import (
     hold_summary,
     lift_alarm,
 )
+from dockctl.host.executor.hold_sdo import sdo_hold
+from dockctl.protocol import objects as od
 from dockctl.protocol.cia402 import SW_BRAKE_ENGAGED, SW_TARGET_REACHED, State, statusword_for
+from dockctl.protocol.joints import JOINTS
 
 PERIOD_S = 0.01
 QSA = statusword_for(State.QUICK_STOP_ACTIVE) | SW_TARGET_REACHED
@@ -181,3 +185,33 @@ def test_observe_gives_up_on_a_silent_drive_at_once() -> None:
                       host_timeout_s=10.0, silent_s=0.5)
     assert time.monotonic() - started < 1.0
     assert [x.hold for x in v] == [Hold.NOT_VERIFIED, Hold.TORQUE]
+
+
+
+class _Sdo:
+    """The SDO uploads of one drive: position actual from ``positions_counts`` in turn."""
+
+    def __init__(self, positions_counts, statusword: int) -> None:
+        self._positions = iter(positions_counts)
+        self._statusword = statusword
+
+    def __getitem__(self, index: int):
+        value = next(self._positions) if index == od.POSITION_ACTUAL_VALUE else self._statusword
+        return SimpleNamespace(raw=value)
+
+
+def _judged_by_sdo(positions_counts, statusword: int):
+    drive = SimpleNamespace(joint="J3", scaling=JOINTS[2].scaling)
+    node = SimpleNamespace(sdo=_Sdo(positions_counts, statusword))
+    return sdo_hold(drive, node, HoldWatch("J3", "mm", STILL_MM, 0.15, None, lift=True))
+
+
+def test_a_joint_whose_tpdo1_was_forged_is_judged_on_its_sdo_answers() -> None:
+    v = _judged_by_sdo([12345] * 1000, QSA)
+    assert v.hold is Hold.TORQUE and v.by == "SDO" and v.frames >= 2
+    assert "read by SDO" in v.text() and v.to_json()["by"] == "SDO"
+
+
+def test_a_joint_moving_under_its_sdo_answers_is_not_held() -> None:
+    v = _judged_by_sdo(range(0, 1_000_000, 500), QSA)  # 0.5 mm per answer at 1000 counts/mm
+    assert v.hold is Hold.NOT_HELD and v.by == "SDO", v

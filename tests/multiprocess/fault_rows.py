@@ -36,7 +36,9 @@ EXPECT: dict[tuple[str, str], tuple[int, str]] = {
     ("limit switch", "homing"): (3, r"J{j}: homing failed|J{j}: positive limit switch"),
     ("limit switch", "streaming"): (3, r"J{j}: positive limit switch"),
     ("limit switch", "idle"): (3, r"J{j}: limit switch"),
-    ("limit switch", "reset"): (3, r"J{j}\b.*limit"),
+    # a reset stands still: it succeeds and names the switch (a latched machine could not be
+    # moved off it)
+    ("limit switch", "reset"): (0, r"J{j}: .*positive limit switch active"),
     ("heartbeat paused", "homing"): (3, r"J{j}: heartbeat lost"),
     ("heartbeat paused", "streaming"): (3, r"J{j}: heartbeat lost"),
     ("heartbeat paused", "idle"): (4, r"no heartbeat from J{j}\b"),
@@ -91,6 +93,7 @@ EXPECT: dict[tuple[str, str], tuple[int, str]] = {
 #: strain: no check of the measured joints can tell it from a real pitch (docs/reliability.md),
 #: so the dock runs from the glitched pose; what must hold is that no lift moves after it.
 EXPECT_JOINT: dict[tuple[str, str, int], tuple[int, str]] = {
+    ("encoder glitch", "idle", 3): (0, ""),
     ("encoder glitch", "idle", 7): (0, ""),
 }
 #: (fault, phase) refused before anything moves: no stream starts and so no e-stop is sent
@@ -98,16 +101,7 @@ REFUSED_BEFORE_MOTION = {("encoder glitch", "idle"), ("paired mismatch 1.5 mm", 
                          ("paired mismatch 3 mm", "idle")}
 #: rows whose expectation is not met yet (marked ``faults_open``, not run by ``.ci/run``;
 #: docs/reliability.md says what each shows)
-OPEN = {
-    "limit_switch-homing-J1",  # the rig's forced switch lies behind J1's homing: ends homed
-    "limit_switch-reset-J1", "limit_switch-reset-J7", "limit_switch-reset-J4",
-    "heartbeat_paused-reset-J1", "heartbeat_paused-reset-J7", "heartbeat_paused-reset-J4",
-    # a power cycle of the drives (a muted drive, the drives killed): the reset before a row
-    # after one found J3/J7 not in QUICK STOP ACTIVE within 2 s, in some orders of the rows
-    *(f"drive_muted-{phase}-J{j}" for phase in PHASES for j in (1, 3, 4, 7)),
-    *(f"drives_killed-{phase}" for phase in ("homing", "streaming", "idle")),
-    "forged_TPDO1_ahead-streaming-J1",  # stopped right; the forged frames then read as motion
-}
+OPEN: set[str] = set()
 
 
 @dataclass(frozen=True)
@@ -153,8 +147,6 @@ FULL_CHECK = {
     ("host stopped 2 s", "streaming", 0), ("NMT reset of the lift", "streaming", 3),
     ("paired mismatch 3 mm", "idle", 1), ("forged TPDO1 ahead", "streaming", 1),
 }
-#: the drive each lift row faults: J3 in homing and streaming, J7 at idle and in a reset
-LIFT_OF_PHASE = {"homing": 3, "streaming": 3, "idle": 7, "reset": 7}
 #: faults of the setpoint stream (RPDO2): a homing and a reset send none, so those rows are
 #: run on J1 only
 STREAM_FAULTS = ("RPDO dropped", "RPDO delayed 200 ms")
@@ -166,8 +158,9 @@ def _drive_rows() -> list[Row]:
         for phase in PHASES:
             if (fault, phase) not in EXPECT:
                 continue
+            # lifts first: both in every phase, then J1 and the roll table J4
             joints = [1] if fault in STREAM_FAULTS and phase in ("homing", "reset") else [
-                1, LIFT_OF_PHASE[phase], 4]
+                *LIFTS, 1, 4]
             rows += [Row(fault, phase, j, (fault, phase, j) in FULL_CHECK) for j in joints]
     return rows
 
