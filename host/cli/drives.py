@@ -79,4 +79,6 @@ def run_status(args) -> int:
         print("drives in PRE-OPERATIONAL send no PDOs: --query reads them by SDO")
     if report.other_master:
         print(f"another host is driving the bus ({report.other_master})")
+    if report.estop_latched:
+        print(f"{report.estop_latched}; nothing moves until dockctl reset")
     return 0

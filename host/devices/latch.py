@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
 
 import canopen
 from dockctl.host.devices.axes import Axes
@@ -76,6 +77,21 @@ def estop_latches(axes: Axes) -> list[EstopLatch]:
         except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
             raise _error(d, "e-stop latch read (0x2060)", err) from err
     return out
+
+def latch_line(latches: list[EstopLatch]) -> str | None:
+    """``E-STOP latched since 2026-12-22 12:17:40 UTC (10 s ago): <why> (on J1, …)``: when
+    (UTC, by the drives' clocks: the oldest latch) and why; None when nothing is latched."""
+    latched = [x for x in latches if x.latched]
+    if not latched:
+        return None
+    first = max(latched, key=lambda x: x.age_s)
+    when = datetime.now(UTC) - timedelta(seconds=first.age_s)
+    joints = ", ".join(x.joint for x in latched)
+    others = sorted({x.why() for x in latched} - {first.why()})
+    return (f"E-STOP latched since {when:%Y-%m-%d %H:%M:%S} UTC ({first.age_s:.0f} s ago): "
+            f"{first.why()}" + (f"; also {'; '.join(others)}" if others else "")
+            + f" (on {joints})")
+
 
 def clear_estop_latches(axes: Axes) -> None:
     """0x2060:01 = 0 on every drive (only ``dockctl reset`` calls this)."""

@@ -4,7 +4,8 @@ By default the host only listens (docs/protocol.md §1): NMT state from the hear
 state, homed bit and position from TPDO1, mode and latched error from TPDO2, faults from EMCY.
 It sends nothing at all — no host heartbeat (so no drive starts watching it), no SDO, no NMT —
 so it can run beside a dock in another process. Drives in PRE-OPERATIONAL send no PDOs; for
-them ``--query`` reads the same objects by SDO (still without a host heartbeat).
+them ``--query`` reads the same objects by SDO (still without a host heartbeat), and the
+e-stop latch each drive keeps (0x2060): when and why the machine was e-stopped.
 
 Both report the strain of the segment: the change of the support-point distance from the
 forward kinematics of the eight positions.
@@ -19,6 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from dockctl.host.devices.axes import Axes
 from dockctl.host.devices.drive import RemoteDrive
+from dockctl.host.devices.latch import estop_latches, latch_line
 from dockctl.host.planning.kinematics import forward
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.protocol.cia402 import SW_HOMED
@@ -57,11 +59,13 @@ class StatusReport:
     drives: tuple[DriveStatus, ...]
     support_span_error_mm: float | None
     other_master: str | None
+    #: the e-stop latch line (``--query`` reads 0x2060; None: nothing latched or not read)
+    estop_latched: str | None = None
 
     def to_json(self) -> dict:
         return {"drives": [d.to_json() for d in self.drives],
                 "support_span_error_mm": self.support_span_error_mm,
-                "other_master": self.other_master}
+                "other_master": self.other_master, "estop_latched": self.estop_latched}
 
 
 def _fault_name(code) -> str:
@@ -98,9 +102,11 @@ def status_report(axes: Axes, mech: Mechanism, query: bool = False,
     started = time.monotonic()
     axes.wait_heartbeats()
     time.sleep(max(0.0, listen_s - (time.monotonic() - started)))
+    latched = None
     if query:
         rows = axes.read_status()
         drives = tuple(_queried(d, r) for d, r in zip(axes.drives, rows, strict=True))
+        latched = latch_line(estop_latches(axes))
     else:
         drives = tuple(_listened(d) for d in axes.drives)
     positions = [d.position for d in drives]
@@ -108,4 +114,4 @@ def status_report(axes: Axes, mech: Mechanism, query: bool = False,
     if all(p is not None and math.isfinite(p) for p in positions):
         span = float(forward(mech, np.asarray(positions, dtype=float)).span_error_mm)
     foreign = axes.link.foreign_master
-    return StatusReport(drives, span, None if foreign is None else foreign.what)
+    return StatusReport(drives, span, None if foreign is None else foreign.what, latched)

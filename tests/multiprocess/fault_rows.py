@@ -132,6 +132,17 @@ class Row:
         return (self.fault, self.phase) in REFUSED_BEFORE_MOTION and self.rc == 3
 
     @property
+    def extended(self) -> bool:
+        """Run with the whole matrix, not in the set ``.ci/run`` runs (which keeps under its
+        time budget: the lifts in every phase, J1 while streaming, the setpoint-stream faults
+        on J1, and every row that is not a drive's fault): a drive fault on the roll table J4,
+        or on J1 outside a stream."""
+        if self.fault not in DRIVE_FAULTS:
+            return False
+        return self.joint == 4 or (self.joint == 1 and self.phase != "streaming"
+                                   and self.fault not in STREAM_FAULTS)
+
+    @property
     def name(self) -> str:
         where = f"-J{self.joint}" if self.joint else ""
         return f"{self.fault}-{self.phase}{where}".replace(" ", "_").replace("/", "")

@@ -210,8 +210,12 @@ def _times(row: Row, rec, res: Result) -> None:
                                       for e in rec.events)
 
 
-@pytest.mark.parametrize("row", [pytest.param(r, id=r.name, marks=[pytest.mark.faults_open]
-                                              if r.name in OPEN else []) for r in ROWS])
+def _marks(row: Row) -> list:
+    return ([pytest.mark.faults_open] if row.name in OPEN else []) + (
+        [pytest.mark.faults_extended] if row.extended else [])
+
+
+@pytest.mark.parametrize("row", [pytest.param(r, id=r.name, marks=_marks(r)) for r in ROWS])
 def test_fault(row: Row, axes, mech, machine, module_dir, table):
     res = Result(row.fault, row.phase, row.joint, full_check=row.full_check,
                  load=round(os.getloadavg()[0], 1))

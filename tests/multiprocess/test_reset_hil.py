@@ -151,12 +151,19 @@ def test_estop_is_latched_across_processes_until_reset_and_reset_keeps_the_lifts
         assert "UTC" in last and "e-stop frame on the bus" in last and "dockctl reset" in last
     after = _positions(_query(axes.port, module_dir, "latch-q2"))
     assert np.abs(after - before).max() <= STILL_MM, f"moved while latched: {before} -> {after}"
+    st = run_dockctl(["status", "--query", *bus_args(axes.port)], module_dir, "latch-st1", 30)
+    assert st.rc == 0, st.stderr + st.diagnosis
+    line = st.stdout.strip().splitlines()[-1]
+    assert line.startswith("E-STOP latched since ") and "dockctl reset" in line, st.stdout
     r, heard, _ = _reset_heard(axes, module_dir, "latch-reset")
     assert r.rc == 0, r.stderr + r.diagnosis
     moved = _lift_excursion_mm(heard, before)
     assert moved.max() < LIFT_MOVE_MM, f"lifts moved {moved} mm during the reset"
     for j in LIFTS:
         assert f"J{j + 1}: QUICK STOP ACTIVE, holding" in r.stdout, r.stdout
+    st = run_dockctl(["status", "--query", "--json", *bus_args(axes.port)], module_dir,
+                     "latch-st2", 30)
+    assert st.rc == 0 and st.json()["estop_latched"] is None, st.stdout + st.stderr
     print(f"reset after estop: lifts J3, J7 moved {moved[0]:.3f}, {moved[1]:.3f} mm "
           f"(TPDO1 over the bus) {r.diagnosis}")
     jog = run_dockctl(["jog", "z", "+1", *bus_args(axes.port)], module_dir, "latch-jog", 60)
