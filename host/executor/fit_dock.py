@@ -2,8 +2,9 @@
 
 The fit (host/fitting) was made and checked by the caller before the session opened; here,
 after bring-up and before any motion, the fitted current pose is cross-checked against the
-encoders' forward kinematics, the plan goes to the standoff pose with the planner, and a slow
-jerk-limited straight insertion along the segment axis ends at the contact pose, verified.
+encoders' forward kinematics, the plan goes to the standoff pose with the planner (started
+before bring-up from the pose the file measured, so it plans while the machine homes), and a
+slow jerk-limited straight insertion along the segment axis ends at the contact pose, verified.
 """
 
 from __future__ import annotations
@@ -15,7 +16,17 @@ from dataclasses import dataclass
 import numpy as np
 from dockctl.host.executor.config import FittingSettings
 from dockctl.host.executor.dock import _small
-from dockctl.host.executor.dock_plan import Bar, PlannerSettings, Say, _no_bar, plan_move
+from dockctl.host.executor.dock_plan import (
+    Bar,
+    PlannerSettings,
+    Say,
+    _no_bar,
+    onto_plan_start,
+    plan_move,
+    start_plan,
+    take_plan,
+    within_plan_start,
+)
 from dockctl.host.executor.home import bring_up
 from dockctl.host.executor.motion import (
     check_final_pose,
@@ -23,6 +34,7 @@ from dockctl.host.executor.motion import (
     require_homed,
     run_stream,
 )
+from dockctl.host.executor.planner_process import PlannerJob
 from dockctl.host.executor.profiles import pose_line_profile, sample_trajectory
 from dockctl.host.executor.session import Session
 from dockctl.host.fitting import (
@@ -152,6 +164,41 @@ def dock_from_fit(session: Session, request: FitDockRequest, say: Say = print,
     """
     t_start = time.monotonic()
     cfg, rec, fit, poses = session.cfg, session.recorder, request.fit, request.poses
+    # the standoff plan starts where the file measured the segment: planned while homing
+    job = None if _small(fit.current_pose, poses.standoff_pose) else start_plan(
+        session, fit.current_pose, poses.standoff_pose, request.planner,
+        request.planner.select, "dock", say)
+    try:
+        return _dock_from_fit(session, request, job, t_start, say, bar)
+    finally:
+        if job is not None:
+            job.cancel()
+
+
+def _standoff_setpoints(session: Session, request: FitDockRequest, current: Pose,
+                        job: PlannerJob | None, say: Say) -> tuple[np.ndarray, float]:
+    """The plan to the standoff pose: the one planned ahead if the machine stands at its
+    start (within the plan-start tolerance; then at most a short line onto it), else planned
+    now from the measured pose; (setpoints, T)."""
+    settings, goal = request.planner, request.poses.standoff_pose
+    if job is not None and not within_plan_start(session, current, job.start):
+        job.cancel()
+        job = None
+    if job is None:
+        job = start_plan(session, current, goal, settings, settings.select, "dock", say)
+    try:
+        traj, planned, _ = take_plan(session, job, settings.select, "dock", say,
+                                     extra={"fit": request.fit.to_json()})
+    finally:
+        job.cancel()
+    setpoints = sample_trajectory(traj, session.cfg.stream.period_s)
+    onto_plan_start(session, current, job.start, setpoints[0])
+    return setpoints, planned
+
+
+def _dock_from_fit(session: Session, request: FitDockRequest, job: PlannerJob | None,
+                   t_start: float, say: Say, bar: Bar) -> FitDockSummary:
+    cfg, rec, fit, poses = session.cfg, session.recorder, request.fit, request.poses
     bring_up(session, request.home, say)
     require_homed(session, "dock")
     current, _ = measured_pose(session)
@@ -166,10 +213,7 @@ def dock_from_fit(session: Session, request: FitDockRequest, say: Say = print,
     planned = dock_time = 0.0
     following = np.zeros(8)
     if not _small(current, poses.standoff_pose):
-        traj, planned, _ = plan_move(session, current, poses.standoff_pose, request.planner,
-                                     request.planner.select, "dock", say, bar,
-                                     extra={"fit": fit.to_json()})
-        setpoints = sample_trajectory(traj, cfg.stream.period_s)
+        setpoints, planned = _standoff_setpoints(session, request, current, job, say)
         rec.event(EventKind.MOTION, "segment dock")
         say(f"docking to the standoff pose: {planned:.2f} s planned")
         result = run_stream(session, setpoints, poses.standoff_pose, "dock")
