@@ -77,6 +77,71 @@ def _unpack_expedited(what: str, data: bytes) -> tuple[int, int, bytes]:
 
 
 @dataclass(frozen=True)
+class _Direction:
+    """What tells an SDO request from a response: the CAN function, the kinds and their commands
+    (CiA 301 §7.2.4.3: ccs 1 / scs 2 carry expedited data, 0x40 / 0x60 carry none, 0x80 aborts)."""
+
+    name: str  # "request" / "response"
+    function: Function
+    kinds: type[enum.Enum]
+    data_kind: enum.Enum  # the kind that carries 1..4 data bytes
+    data_command: int  # its command with n = 0 (0x23 / 0x43)
+    bare_kind: enum.Enum  # the kind without data
+    bare_command: int
+    bare_name: str  # how a decode error names the bare kind
+    abort_kind: enum.Enum
+
+    def check(self, msg: SdoRequest | SdoResponse) -> None:
+        check_node_id(msg.node_id)
+        check_enum("kind", msg.kind, self.kinds)
+        check_int("index", msg.index, U16)
+        check_int("subindex", msg.subindex, U8)
+        check_int("abort_code", msg.abort_code, U32)
+        if msg.kind is self.data_kind:
+            _check_expedited_data(msg.data)
+        elif msg.data != b"":
+            raise EncodeError(f"SDO {msg.kind.value} {self.name} carries no data")
+        if msg.kind is not self.abort_kind and msg.abort_code:
+            raise EncodeError("abort_code only in an abort")
+
+    def encode(self, msg: SdoRequest | SdoResponse) -> tuple[int, bytes]:
+        can_id = cob_id(self.function, msg.node_id)
+        if msg.kind is self.data_kind:
+            return can_id, _pack_expedited(self.data_command, msg.index, msg.subindex, msg.data)
+        if msg.kind is self.bare_kind:
+            return can_id, _HEADER.pack(self.bare_command, msg.index, msg.subindex) + bytes(4)
+        return can_id, _ABORT.pack(0x80, msg.index, msg.subindex, msg.abort_code)
+
+    def decode(self, can_id: int, data: bytes) -> tuple:
+        """The constructor arguments after ``node_id`` of the message in ``data``."""
+        function, node_id = parse_cob_id(can_id)
+        if function is not self.function or node_id is None:
+            raise DecodeError(f"CAN id 0x{can_id:03X} is not an SDO {self.name}")
+        check_length(f"SDO {self.name}", data, 8)
+        command = data[0]
+        if command >> 5 == self.data_command >> 5 and command & 0x10 == 0:
+            index, subindex, payload = _unpack_expedited(f"SDO {self.data_kind.value}", data)
+            return node_id, self.data_kind, index, subindex, payload
+        if command == self.bare_command:
+            _, index, subindex = _HEADER.unpack_from(data)
+            if any(data[4:]):
+                raise DecodeError(f"SDO {self.bare_name}: reserved bytes not zero")
+            return node_id, self.bare_kind, index, subindex
+        if command == 0x80:
+            _, index, subindex, code = _ABORT.unpack(data)
+            return node_id, self.abort_kind, index, subindex, b"", code
+        raise DecodeError(
+            f"SDO {self.name} command 0x{command:02X} not supported by this codec")
+
+
+_REQUEST = _Direction("request", Function.SDO_RX, SdoRequestKind, SdoRequestKind.DOWNLOAD, 0x23,
+                      SdoRequestKind.UPLOAD, 0x40, "upload request", SdoRequestKind.ABORT)
+_RESPONSE = _Direction("response", Function.SDO_TX, SdoResponseKind, SdoResponseKind.UPLOAD,
+                       0x43, SdoResponseKind.DOWNLOAD_ACK, 0x60, "download response",
+                       SdoResponseKind.ABORT)
+
+
+@dataclass(frozen=True)
 class SdoRequest:
     """An expedited SDO request from the host to drive ``node_id``."""
 
@@ -88,46 +153,14 @@ class SdoRequest:
     abort_code: int = 0  # ABORT only
 
     def __post_init__(self) -> None:
-        check_node_id(self.node_id)
-        check_enum("kind", self.kind, SdoRequestKind)
-        check_int("index", self.index, U16)
-        check_int("subindex", self.subindex, U8)
-        check_int("abort_code", self.abort_code, U32)
-        if self.kind is SdoRequestKind.DOWNLOAD:
-            _check_expedited_data(self.data)
-        elif self.data != b"":
-            raise EncodeError(f"SDO {self.kind.value} request carries no data")
-        if self.kind is not SdoRequestKind.ABORT and self.abort_code:
-            raise EncodeError("abort_code only in an abort")
+        _REQUEST.check(self)
 
     def encode(self) -> tuple[int, bytes]:
-        can_id = cob_id(Function.SDO_RX, self.node_id)
-        if self.kind is SdoRequestKind.DOWNLOAD:
-            return can_id, _pack_expedited(0x23, self.index, self.subindex, self.data)
-        if self.kind is SdoRequestKind.UPLOAD:
-            return can_id, _HEADER.pack(0x40, self.index, self.subindex) + bytes(4)
-        return can_id, _ABORT.pack(0x80, self.index, self.subindex, self.abort_code)
+        return _REQUEST.encode(self)
 
     @classmethod
     def decode(cls, can_id: int, data: bytes) -> SdoRequest:
-        function, node_id = parse_cob_id(can_id)
-        if function is not Function.SDO_RX or node_id is None:
-            raise DecodeError(f"CAN id 0x{can_id:03X} is not an SDO request")
-        check_length("SDO request", data, 8)
-        command = data[0]
-        ccs = command >> 5
-        if ccs == 1 and command & 0x10 == 0:
-            index, subindex, payload = _unpack_expedited("SDO download", data)
-            return cls(node_id, SdoRequestKind.DOWNLOAD, index, subindex, payload)
-        if command == 0x40:
-            _, index, subindex = _HEADER.unpack_from(data)
-            if any(data[4:]):
-                raise DecodeError("SDO upload request: reserved bytes not zero")
-            return cls(node_id, SdoRequestKind.UPLOAD, index, subindex)
-        if command == 0x80:
-            _, index, subindex, code = _ABORT.unpack(data)
-            return cls(node_id, SdoRequestKind.ABORT, index, subindex, b"", code)
-        raise DecodeError(f"SDO request command 0x{command:02X} not supported by this codec")
+        return cls(*_REQUEST.decode(can_id, data))
 
 
 @dataclass(frozen=True)
@@ -142,43 +175,11 @@ class SdoResponse:
     abort_code: int = 0  # ABORT only
 
     def __post_init__(self) -> None:
-        check_node_id(self.node_id)
-        check_enum("kind", self.kind, SdoResponseKind)
-        check_int("index", self.index, U16)
-        check_int("subindex", self.subindex, U8)
-        check_int("abort_code", self.abort_code, U32)
-        if self.kind is SdoResponseKind.UPLOAD:
-            _check_expedited_data(self.data)
-        elif self.data != b"":
-            raise EncodeError(f"SDO {self.kind.value} response carries no data")
-        if self.kind is not SdoResponseKind.ABORT and self.abort_code:
-            raise EncodeError("abort_code only in an abort")
+        _RESPONSE.check(self)
 
     def encode(self) -> tuple[int, bytes]:
-        can_id = cob_id(Function.SDO_TX, self.node_id)
-        if self.kind is SdoResponseKind.UPLOAD:
-            return can_id, _pack_expedited(0x43, self.index, self.subindex, self.data)
-        if self.kind is SdoResponseKind.DOWNLOAD_ACK:
-            return can_id, _HEADER.pack(0x60, self.index, self.subindex) + bytes(4)
-        return can_id, _ABORT.pack(0x80, self.index, self.subindex, self.abort_code)
+        return _RESPONSE.encode(self)
 
     @classmethod
     def decode(cls, can_id: int, data: bytes) -> SdoResponse:
-        function, node_id = parse_cob_id(can_id)
-        if function is not Function.SDO_TX or node_id is None:
-            raise DecodeError(f"CAN id 0x{can_id:03X} is not an SDO response")
-        check_length("SDO response", data, 8)
-        command = data[0]
-        scs = command >> 5
-        if scs == 2 and command & 0x10 == 0:
-            index, subindex, payload = _unpack_expedited("SDO upload", data)
-            return cls(node_id, SdoResponseKind.UPLOAD, index, subindex, payload)
-        if command == 0x60:
-            _, index, subindex = _HEADER.unpack_from(data)
-            if any(data[4:]):
-                raise DecodeError("SDO download response: reserved bytes not zero")
-            return cls(node_id, SdoResponseKind.DOWNLOAD_ACK, index, subindex)
-        if command == 0x80:
-            _, index, subindex, code = _ABORT.unpack(data)
-            return cls(node_id, SdoResponseKind.ABORT, index, subindex, b"", code)
-        raise DecodeError(f"SDO response command 0x{command:02X} not supported by this codec")
+        return cls(*_RESPONSE.decode(can_id, data))

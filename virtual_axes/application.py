@@ -35,6 +35,8 @@ from dockctl.protocol.cia402 import (
 from dockctl.protocol.emcy import EmcyCode, LimitSwitch
 from dockctl.virtual_axes.homing import HomingProcedure, Phase
 from dockctl.virtual_axes.modes import OperatingModes
+from dockctl.virtual_axes.objects import int_value
+from dockctl.virtual_axes.process_data import K_CONTROLWORD, K_TARGET
 from dockctl.virtual_axes.ramp import brake
 
 _VOLTAGE_ON = frozenset(
@@ -54,15 +56,8 @@ _HOMING_METHODS = {m.value: m for m in HomingMethod}
 _ABORT_CODES = (EmcyCode.NETWORK_ESTOP, EmcyCode.HOST_HEARTBEAT_LOST)
 #: faults after which the position can no longer be trusted (docs/protocol.md §8)
 _UNHOMING = (EmcyCode.MOTOR_BLOCKED, EmcyCode.ENCODER_GLITCH)
-K_CONTROLWORD = (od.CONTROLWORD, 0)
-K_TARGET = (od.TARGET_POSITION, 0)
 K_FOLLOWING_ERROR_WINDOW = (od.FOLLOWING_ERROR_WINDOW, 0)
 K_FOLLOWING_ERROR_TIME_OUT = (od.FOLLOWING_ERROR_TIME_OUT, 0)
-
-
-def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
-    value = values.get(key, default)
-    return int(value) if value is not None else default
 
 
 class Cia402Application(OperatingModes):
@@ -171,7 +166,7 @@ class Cia402Application(OperatingModes):
             return self.demand_velocity == 0.0
         if not self.pp_arrived or self.pp_target is None:
             return self.pp_target is None and self.demand_velocity == 0.0
-        window_time_ms = _int(self.values, (od.POSITION_WINDOW_TIME, 0))
+        window_time_ms = int_value(self.values, (od.POSITION_WINDOW_TIME, 0))
         return (
             self.pp_window_ticks * self.tick_us >= window_time_ms * 1000
             and self.pp_window_ticks > 0
@@ -307,7 +302,7 @@ class Cia402Application(OperatingModes):
 
     def _abort_connection(self, code: EmcyCode, detail: int = 0) -> None:
         """0x6007 reaction to an e-stop NMT command or the loss of the host heartbeat."""
-        option = _int(self.values, (od.ABORT_CONNECTION_OPTION_CODE, 0), 3)
+        option = int_value(self.values, (od.ABORT_CONNECTION_OPTION_CODE, 0), 3)
         powered = self.sm.state in _VOLTAGE_ON  # only then is there something to stop
         if powered or code is EmcyCode.NETWORK_ESTOP:
             self._latch_estop(code, detail)  # an e-stop frame always; a lost host if it stopped
@@ -336,7 +331,7 @@ class Cia402Application(OperatingModes):
         """0x2060 (docs/protocol.md §11): the first abort-connection event since the host last
         cleared it; it changes no behaviour, the host reads it."""
         v = self.values
-        if _int(v, (od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE)):
+        if int_value(v, (od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE)):
             return
         v[(od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE)] = code.value
         v[(od.ESTOP_LATCH, od.ESTOP_LATCH_DETAIL)] = detail & 0xFF
@@ -358,21 +353,21 @@ class Cia402Application(OperatingModes):
 
     # ----------------------------------------------------------------- stop ramps
     def _quick_stop_option(self) -> int:
-        return _int(self.values, (od.QUICK_STOP_OPTION_CODE, 0), DEFAULT_QUICK_STOP_OPTION.value)
+        return int_value(self.values, (od.QUICK_STOP_OPTION_CODE, 0), DEFAULT_QUICK_STOP_OPTION.value)
 
     def _quick_stop_decel(self) -> float:
-        return float(max(1, _int(self.values, (od.QUICK_STOP_DECELERATION, 0))))
+        return float(max(1, int_value(self.values, (od.QUICK_STOP_DECELERATION, 0))))
 
     def _tick_stop(self, state: State) -> None:
         """QUICK STOP ACTIVE (0x605A) or FAULT REACTION ACTIVE (0x605E) ramps."""
         if state is State.QUICK_STOP_ACTIVE:
             option = self._quick_stop_option()
             if option in (1, 5):
-                decel = float(max(1, _int(self.values, (od.PROFILE_DECELERATION, 0))))
+                decel = float(max(1, int_value(self.values, (od.PROFILE_DECELERATION, 0))))
             else:
                 decel = self._quick_stop_decel()
         else:
-            option = _int(self.values, (od.FAULT_REACTION_OPTION_CODE, 0), 2)
+            option = int_value(self.values, (od.FAULT_REACTION_OPTION_CODE, 0), 2)
             decel = self._quick_stop_decel()
         if option == 0:  # disable drive function: the stepper stops at once
             self.demand_velocity = 0.0
@@ -409,10 +404,10 @@ class Cia402Application(OperatingModes):
             return
         # against what the slots ask: a demand held back by 0x607F is a following error too
         error = self.demand + self.demand_lag - (raw + self.offset_counts)
-        window = _int(self.values, K_FOLLOWING_ERROR_WINDOW, 0xFFFF_FFFF)
+        window = int_value(self.values, K_FOLLOWING_ERROR_WINDOW, 0xFFFF_FFFF)
         if window != 0xFFFF_FFFF and abs(error) > window:
             self.fe_ticks += 1
-            timeout_ms = _int(self.values, K_FOLLOWING_ERROR_TIME_OUT)
+            timeout_ms = int_value(self.values, K_FOLLOWING_ERROR_TIME_OUT)
             if self.fe_ticks * self.tick_us > timeout_ms * 1000:
                 self.fault(EmcyCode.FOLLOWING_ERROR)
                 return

@@ -40,6 +40,7 @@ from dockctl.virtual_axes.objects import (
     ABORT_INVALID_VALUE,
     CompiledPdo,
     ObjectStore,
+    int_value,
     load_object_dictionary,
     mappable,
 )
@@ -62,11 +63,6 @@ _ABORT_COMMANDS = {
     NmtCommandSpecifier.RESET_NODE.value,
     NmtCommandSpecifier.RESET_COMMUNICATION.value,
 }
-
-
-def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
-    value = values.get(key, default)
-    return int(value) if value is not None else default
 
 
 class Drive(ProcessData, DriveObjects, Cia402Application):
@@ -221,7 +217,7 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
     def _reset_communication(self) -> None:
         self.store.reset(0x1000, 0x1FFF)
         self._apply_axis_objects()
-        entry = _int(self.values, (od.CONSUMER_HEARTBEAT_TIME, 1))
+        entry = int_value(self.values, (od.CONSUMER_HEARTBEAT_TIME, 1))
         if entry and (entry >> 16) & 0x7F != self.host_node_id:
             self.values[(od.CONSUMER_HEARTBEAT_TIME, 1)] = self.host_node_id << 16 | entry & 0xFFFF
         self.nmt_state = NmtState.PRE_OPERATIONAL
@@ -232,9 +228,9 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
         self._sync_counter: int | None = None
         self._syncs_since_start = 0
         self.heartbeat.configure(
-            _int(self.values, (od.PRODUCER_HEARTBEAT_TIME, 0)), self.drive_ticks
+            int_value(self.values, (od.PRODUCER_HEARTBEAT_TIME, 0)), self.drive_ticks
         )
-        self.consumer.configure(_int(self.values, (od.CONSUMER_HEARTBEAT_TIME, 1)))
+        self.consumer.configure(int_value(self.values, (od.CONSUMER_HEARTBEAT_TIME, 1)))
         self.routes_changed = True
         self._configure_ip()
         if self.online and not self.muted:
@@ -252,8 +248,8 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
         """A write of 0x60C2:01 or :02 is refused when the period it gives (with the other
         sub-index as it is) is not one this drive supports (docs/protocol.md §4)."""
         v = self.values
-        units = _int(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS))
-        index = _int(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX))
+        units = int_value(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS))
+        index = int_value(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX))
         if subindex == od.INTERPOLATION_TIME_UNITS:
             units = value
         else:
@@ -263,10 +259,10 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
 
     def _configure_ip(self) -> None:
         v = self.values
-        units = _int(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS), 4)
-        index = _int(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX), -3)
+        units = int_value(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS), 4)
+        index = int_value(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX), -3)
         period_us = round(units * 10 ** (index + 6))
-        size = _int(v, (od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_ACTUAL_SIZE), 512)
+        size = int_value(v, (od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_ACTUAL_SIZE), 512)
         self.ip.configure(max(self.tick_us, period_us), max(1, size))
 
     # ================================================================= routes
@@ -275,7 +271,7 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
         if self.muted:
             return {}
         routes: dict[int, Callable] = {0x000: self._on_nmt, 0x600 + self.node_id: self._on_sdo}
-        routes[_int(self.values, (od.COB_ID_SYNC, 0), 0x80) & 0x7FF] = self._on_sync
+        routes[int_value(self.values, (od.COB_ID_SYNC, 0), 0x80) & 0x7FF] = self._on_sync
         if self.consumer.cob_id is not None:
             routes[self.consumer.cob_id] = self._on_host_heartbeat
         if self.nmt_state is NmtState.OPERATIONAL:
@@ -287,7 +283,7 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
         """COB-IDs this drive sends on (the loop drops them when they come back)."""
         ids = {0x80 + self.node_id, 0x580 + self.node_id, 0x700 + self.node_id}
         for comm in range(od.TPDO_COMM_BASE, od.TPDO_COMM_BASE + od.PDO_COUNT):
-            ids.add(_int(self.values, (comm, od.PDO_COMM_COB_ID)) & 0x7FF)
+            ids.add(int_value(self.values, (comm, od.PDO_COMM_COB_ID)) & 0x7FF)
         return ids
 
     def _send(self, can_id: int, data: bytes) -> None:
@@ -399,7 +395,7 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
         physics = self.physics
         if self.ramp_down and state in (State.SWITCHED_ON, State.READY_TO_SWITCH_ON):
             # transitions 5 and 8: stop at 0x6084, then switch the power stage off
-            decel = float(max(1, _int(self.values, (od.PROFILE_DECELERATION, 0))))
+            decel = float(max(1, int_value(self.values, (od.PROFILE_DECELERATION, 0))))
             self.demand, self.demand_velocity, stopped = brake(
                 self.demand, self.demand_velocity, decel, self.tick_s
             )

@@ -19,6 +19,7 @@ from dockctl.virtual_axes.objects import (
     ABORT_INVALID_VALUE,
     ABORT_VALUE_TOO_LOW,
     ABORT_WRONG_STATE,
+    int_value,
 )
 
 SUPPORTED_QUICK_STOP_OPTIONS = frozenset(o.value for o in QuickStopOption)
@@ -35,11 +36,6 @@ SCALING_KEYS = (
 
 class InjectedCrash(RuntimeError):
     """A deliberate crash of the drive loop (fault injection 0x2020:08 / ``Faults.crash``)."""
-
-
-def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
-    value = values.get(key, default)
-    return int(value) if value is not None else default
 
 
 class DriveObjects:
@@ -61,7 +57,7 @@ class DriveObjects:
         v = self.values
         return AxisScaling(
             self.axis.kind,
-            *(_int(v, key) for key in SCALING_KEYS),
+            *(int_value(v, key) for key in SCALING_KEYS),
         )
 
     def _on_scaling(self, key: tuple[int, int], value: int, previous: int) -> None:
@@ -144,4 +140,4 @@ class DriveObjects:
 
     @property
     def delay_setpoints_s(self) -> float:
-        return _int(self.values, (od.FAULT_INJECTION, od.FI_DELAY_SETPOINTS_MS)) / 1000.0
+        return int_value(self.values, (od.FAULT_INJECTION, od.FI_DELAY_SETPOINTS_MS)) / 1000.0

@@ -18,17 +18,12 @@ from dockctl.protocol.cia402 import (
 )
 from dockctl.protocol.emcy import EmcyCode, HomingFailure, LimitSwitch
 from dockctl.virtual_axes.homing import SHAPES, HomingProcedure, Phase, Signal
+from dockctl.virtual_axes.objects import int_value
+from dockctl.virtual_axes.process_data import K_CONTROLWORD, K_TARGET
 from dockctl.virtual_axes.ramp import approach, brake
 
 _HOMING_METHODS = {m.value: m for m in HomingMethod}
-K_CONTROLWORD = (od.CONTROLWORD, 0)
-K_TARGET = (od.TARGET_POSITION, 0)
 K_PROFILE_DECELERATION = (od.PROFILE_DECELERATION, 0)
-
-
-def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
-    value = values.get(key, default)
-    return int(value) if value is not None else default
 
 
 class OperatingModes:
@@ -36,7 +31,7 @@ class OperatingModes:
 
     # ----------------------------------------------------------------- profile position
     def _new_setpoint(self, controlword: int) -> None:
-        target = float(_int(self.values, K_TARGET))
+        target = float(int_value(self.values, K_TARGET))
         if controlword & CW_ABS_REL:
             base = self.pp_target if self.pp_target is not None else self.demand
             target += base
@@ -55,8 +50,8 @@ class OperatingModes:
         """0x607D applies while homed; outside it: fault 0x8612 (detail 1 below, 2 above)."""
         if not self.homed:
             return True
-        low = _int(self.values, (od.SOFTWARE_POSITION_LIMIT, od.SOFTWARE_POSITION_LIMIT_MIN))
-        high = _int(self.values, (od.SOFTWARE_POSITION_LIMIT, od.SOFTWARE_POSITION_LIMIT_MAX))
+        low = int_value(self.values, (od.SOFTWARE_POSITION_LIMIT, od.SOFTWARE_POSITION_LIMIT_MIN))
+        high = int_value(self.values, (od.SOFTWARE_POSITION_LIMIT, od.SOFTWARE_POSITION_LIMIT_MAX))
         if target < low:
             self.fault(EmcyCode.SOFTWARE_LIMIT, LimitSwitch.NEGATIVE.value)
             return False
@@ -71,19 +66,19 @@ class OperatingModes:
             if self.demand_velocity == 0.0:  # standing: brake() would change nothing
                 self.demand_velocity = 0.0
                 return
-            decel = float(max(1, _int(v, K_PROFILE_DECELERATION)))
+            decel = float(max(1, int_value(v, K_PROFILE_DECELERATION)))
             self.demand, self.demand_velocity, _ = brake(
                 self.demand, self.demand_velocity, decel, self.tick_s
             )
             return
-        decel = float(max(1, _int(v, K_PROFILE_DECELERATION)))
-        vmax = float(_int(v, (od.PROFILE_VELOCITY, 0)))
-        limit = _int(v, (od.MAX_PROFILE_VELOCITY, 0))
+        decel = float(max(1, int_value(v, K_PROFILE_DECELERATION)))
+        vmax = float(int_value(v, (od.PROFILE_VELOCITY, 0)))
+        limit = int_value(v, (od.MAX_PROFILE_VELOCITY, 0))
         if limit:
             vmax = min(vmax, float(limit))
         if vmax <= 0.0:
             return
-        accel = float(max(1, _int(v, (od.PROFILE_ACCELERATION, 0))))
+        accel = float(max(1, int_value(v, (od.PROFILE_ACCELERATION, 0))))
         if not self.pp_arrived:
             self.demand, self.demand_velocity, arrived = approach(
                 self.demand, self.demand_velocity, self.pp_target, vmax, accel, decel, self.tick_s
@@ -95,7 +90,7 @@ class OperatingModes:
                     self.pp_arrived = False
                     self.pp_window_ticks = 0
             return
-        window = _int(v, (od.POSITION_WINDOW, 0), 20)
+        window = int_value(v, (od.POSITION_WINDOW, 0), 20)
         if abs(self.position_actual - self.pp_target) <= window:
             self.pp_window_ticks += 1
         else:
@@ -118,10 +113,10 @@ class OperatingModes:
     def _begin_homing(self) -> None:
         """The first homing tick: check the method and parameters, start the procedure."""
         self.homing_start_pending = False
-        method = _HOMING_METHODS.get(_int(self.values, (od.HOMING_METHOD, 0)))
-        search = _int(self.values, (od.HOMING_SPEEDS, od.HOMING_SPEED_SEARCH_SWITCH))
-        latch = _int(self.values, (od.HOMING_SPEEDS, od.HOMING_SPEED_SEARCH_ZERO))
-        accel = _int(self.values, (od.HOMING_ACCELERATION, 0))
+        method = _HOMING_METHODS.get(int_value(self.values, (od.HOMING_METHOD, 0)))
+        search = int_value(self.values, (od.HOMING_SPEEDS, od.HOMING_SPEED_SEARCH_SWITCH))
+        latch = int_value(self.values, (od.HOMING_SPEEDS, od.HOMING_SPEED_SEARCH_ZERO))
+        accel = int_value(self.values, (od.HOMING_ACCELERATION, 0))
         if method is None or not (search > 0 and latch > 0 and accel > 0):
             self._homing_failed(HomingFailure.UNSUPPORTED_METHOD)
             return
@@ -130,7 +125,7 @@ class OperatingModes:
         self.homing = HomingProcedure(method, float(search), float(latch), float(accel), signal_now)
         p = self.physics
         stroke = (p.pos_stop_au - p.neg_stop_au) * p.counts_per_au
-        timeout_ms = _int(self.values, (od.HOMING_TIMEOUT, 0))
+        timeout_ms = int_value(self.values, (od.HOMING_TIMEOUT, 0))
         if timeout_ms:
             self._homing_deadline = self.drive_ticks + round(timeout_ms * 1000 / self.tick_us)
         else:  # 0x2040 = 0: three strokes at the search speed plus the slow latch (§8)
@@ -161,7 +156,7 @@ class OperatingModes:
 
     def _homing_done(self, latched_counts: int) -> None:
         """CiA 402: zero = home position + home offset, so the home position reads −0x607C."""
-        home_offset = _int(self.values, (od.HOME_OFFSET, 0))
+        home_offset = int_value(self.values, (od.HOME_OFFSET, 0))
         new_offset = -home_offset - (latched_counts - self.offset_counts)
         shift = new_offset - self.offset_counts
         self.offset_counts = new_offset
@@ -173,7 +168,7 @@ class OperatingModes:
         if self.homing_start_pending:
             self._begin_homing()
         procedure = self.homing
-        accel = float(max(1, _int(self.values, (od.HOMING_ACCELERATION, 0))))
+        accel = float(max(1, int_value(self.values, (od.HOMING_ACCELERATION, 0))))
         if procedure is None:  # interrupted or not started: stand still
             self.demand, self.demand_velocity, _ = brake(
                 self.demand, self.demand_velocity, accel, self.tick_s
@@ -236,7 +231,7 @@ class OperatingModes:
         # followed at that speed (the demand lags, the host sees a following error), never at
         # the speed one slot's jump implies (docs/protocol.md §9, drive rule 7)
         step = position - self.demand
-        limit = _int(self.values, (od.MAX_PROFILE_VELOCITY, 0))
+        limit = int_value(self.values, (od.MAX_PROFILE_VELOCITY, 0))
         if limit:
             most = limit * self.tick_s
             step = min(most, max(-most, step))

@@ -48,6 +48,12 @@ ABORT_INVALID_VALUE = 0x06090030
 ABORT_WRONG_STATE = 0x08000022
 
 
+def int_value(values: dict[Key, object], key: Key, default: int = 0) -> int:
+    """The integer an object holds in ``ObjectStore.values`` (``default`` when unset)."""
+    value = values.get(key, default)
+    return int(value) if value is not None else default
+
+
 def load_object_dictionary(node_id: int, path: Path = EDS_PATH) -> odlib.ObjectDictionary:
     """Parse the drive's EDS for one node (``$NODEID`` resolved)."""
     return canopen.import_od(str(path), node_id)

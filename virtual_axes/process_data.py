@@ -17,7 +17,7 @@ from dockctl.protocol import objects as od
 from dockctl.protocol.emcy import ERROR_REGISTER, EmcyCode
 from dockctl.protocol.frames import NmtState
 from dockctl.protocol.timing import sync_counter_steps
-from dockctl.virtual_axes.objects import CompiledPdo, compile_pdo
+from dockctl.virtual_axes.objects import CompiledPdo, compile_pdo, int_value
 
 logger = logging.getLogger(__name__)
 
@@ -27,6 +27,7 @@ _EMCY = struct.Struct("<HBHHB")
 
 K_CONTROLWORD = (od.CONTROLWORD, 0)
 K_STATUSWORD = (od.STATUSWORD, 0)
+K_TARGET = (od.TARGET_POSITION, 0)
 K_MODES = (od.MODES_OF_OPERATION, 0)
 K_MODES_DISPLAY = (od.MODES_OF_OPERATION_DISPLAY, 0)
 K_POSITION_ACTUAL = (od.POSITION_ACTUAL_VALUE, 0)
@@ -134,11 +135,6 @@ def _change_readers(keys: tuple) -> tuple[Callable[[Any], Any], Callable[[dict],
     return read_live, operator.itemgetter(*other) if other else None
 
 
-def _int(values: dict, key: tuple[int, int], default: int = 0) -> int:
-    value = values.get(key, default)
-    return int(value) if value is not None else default
-
-
 class ProcessData:
     """RPDO/TPDO, SYNC and EMCY handling; mixed into ``virtual_axes.drive.Drive``."""
 
@@ -179,7 +175,7 @@ class ProcessData:
         else:
             self._syncs_since_start += 1
         self._sync_counter = counter
-        cycle_us = _int(self.values, K_SYNC_CYCLE)
+        cycle_us = int_value(self.values, K_SYNC_CYCLE)
         arrival_us = (arrival + 1 - self.ip.start_tick) * self.tick_us
         self.ip.sync_error_us = arrival_us - self._syncs_since_start * cycle_us
 

@@ -27,8 +27,9 @@ def parse_int(text: str, option: str, minimum: int, maximum: int | None = None) 
     return value
 
 
-def parse_float(text: str, option: str, above: float, maximum: float | None = None) -> float:
-    """A finite number in (above, maximum].
+def parse_float(text: str, option: str, above: float, maximum: float | None = None,
+                minimum: float | None = None) -> float:
+    """A finite number in (above, maximum], and at least ``minimum`` where given.
 
     Raises:
         InputError: not a number, not finite, or out of bounds.
@@ -39,6 +40,8 @@ def parse_float(text: str, option: str, above: float, maximum: float | None = No
         raise InputError(f"--{option}: expected a number, got {text!r}") from None
     if not math.isfinite(value) or value <= above:
         raise InputError(f"--{option}: must be a finite number > {above:g}, got {text!r}")
+    if minimum is not None and value < minimum:
+        raise InputError(f"--{option}: must be >= {minimum:g}, got {value:g}")
     if maximum is not None and value > maximum:
         raise InputError(f"--{option}: must be <= {maximum:g}, got {value:g}")
     return value

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from dockctl.host.cli.args import parse_pose
+from dockctl.host.cli.args import parse_float, parse_int, parse_pose
 from dockctl.host.errors import InputError
 from dockctl.host.optimise import (
     DEFAULT_ARCHIVE_SIZE,
@@ -119,37 +119,10 @@ def parse_margins(text: str) -> Margins:
         raise InputError(f"--margins: {err}") from None
 
 
-def _int(text: str, option: str, minimum: int, maximum: int | None = None) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise InputError(f"--{option}: expected an integer, got {text!r}") from None
-    if value < minimum:
-        raise InputError(f"--{option}: must be >= {minimum}, got {value}")
-    if maximum is not None and value > maximum:
-        raise InputError(f"--{option}: must be <= {maximum}, got {value}")
-    return value
-
-
-def _float(text: str, option: str, above: float, maximum: float | None = None,
-           minimum: float | None = None) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(f"--{option}: expected a number, got {text!r}") from None
-    if not math.isfinite(value) or value <= above:
-        raise InputError(f"--{option}: must be a finite number > {above:g}, got {text!r}")
-    if minimum is not None and value < minimum:
-        raise InputError(f"--{option}: must be >= {minimum:g}, got {value:g}")
-    if maximum is not None and value > maximum:
-        raise InputError(f"--{option}: must be <= {maximum:g}, got {value:g}")
-    return value
-
-
 def parse_budget(population_text: str, iterations_text: str) -> tuple[int, int]:
     """--population and --iterations, each and their product within the bounds."""
-    population = _int(population_text, "population", 4, MAX_POPULATION)
-    iterations = _int(iterations_text, "iterations", 1, MAX_ITERATIONS)
+    population = parse_int(population_text, "population", 4, MAX_POPULATION)
+    iterations = parse_int(iterations_text, "iterations", 1, MAX_ITERATIONS)
     if population * iterations > MAX_EVALUATIONS:
         raise InputError(f"--population x --iterations = {population * iterations:,} "
                          f"evaluations is above the limit {MAX_EVALUATIONS:,}")
@@ -207,13 +180,13 @@ def run_plan(args: argparse.Namespace) -> int:
         known = ", ".join(a.value for a in AlgorithmName)
         raise InputError(f"--algorithm: unknown {args.algorithm!r} (known: {known})") from None
     population, iterations = parse_budget(args.population, args.iterations)
-    seed = _int(args.seed, "seed", 0, MAX_SEED)
-    t_max_s = _float(args.t_max_s, "t-max-s", 0.0, MAX_T_MAX_S)
-    period_s = _float(args.period_s, "period-s", 0.0, MAX_PERIOD_S, MIN_PERIOD_S)
+    seed = parse_int(args.seed, "seed", 0, MAX_SEED)
+    t_max_s = parse_float(args.t_max_s, "t-max-s", 0.0, MAX_T_MAX_S)
+    period_s = parse_float(args.period_s, "period-s", 0.0, MAX_PERIOD_S, MIN_PERIOD_S)
     weights = parse_weights(args.weights)
     if args.seeding not in SEEDING_CHOICES:
         raise InputError(f"--seeding: expected ruckig or none, got {args.seeding!r}")
-    archive_size = _int(args.archive_size, "archive-size", 0, MAX_ARCHIVE_SIZE)
+    archive_size = parse_int(args.archive_size, "archive-size", 0, MAX_ARCHIVE_SIZE)
     if 0 < archive_size < 3:
         raise InputError(f"--archive-size: must be 0 (unbounded) or >= 3 (one per objective), "
                          f"got {archive_size}")

@@ -83,11 +83,13 @@ class SdoAccess:
                             f"({what})")
         return BusError(f"{name} refused {address} ({what}): {text}")
 
+    def _variable(self, setting: Setting) -> canopen.sdo.Variable:
+        var = self.node.sdo[setting.index]
+        return var if isinstance(var, canopen.sdo.Variable) else var[setting.subindex]
+
     def write(self, setting: Setting) -> None:
         started = time.monotonic()
-        var = self.node.sdo[setting.index]
-        if not isinstance(var, canopen.sdo.Variable):
-            var = var[setting.subindex]
+        var = self._variable(setting)
         try:
             var.raw = setting.value
         except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:
@@ -97,9 +99,7 @@ class SdoAccess:
     def value(self, setting: Setting) -> int:
         """The value the drive holds now (signed or not as the object dictionary says)."""
         started = time.monotonic()
-        var = self.node.sdo[setting.index]
-        if not isinstance(var, canopen.sdo.Variable):
-            var = var[setting.subindex]
+        var = self._variable(setting)
         try:
             return int(var.raw)
         except (canopen.SdoCommunicationError, canopen.SdoAbortedError) as err:

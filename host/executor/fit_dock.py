@@ -30,6 +30,7 @@ from dockctl.host.fitting import (
     FitError,
     FitOptions,
     FitResult,
+    check_encoder_pose,
 )
 from dockctl.host.fitting.rigid import pose_difference
 from dockctl.host.planning import Pose
@@ -72,14 +73,8 @@ def check_encoders(fit: FitResult, encoder: Pose, settings: FittingSettings) -> 
     Raises:
         FitError: beyond ``encoder_tolerance_mm`` / ``_deg``, naming both poses.
     """
-    d = pose_difference(fit.current_pose.as_array(), encoder.as_array())
-    d_mm, d_deg = float(np.linalg.norm(d[:3])), float(np.max(np.abs(d[3:])))
-    if d_mm > settings.encoder_tolerance_mm or d_deg > settings.encoder_tolerance_deg:
-        raise FitError(
-            f"the fitted current pose {fit.current_pose} disagrees with the encoder pose "
-            f"{encoder}: {d_mm:.3f} mm / {d_deg:.4f} deg apart (tolerance "
-            f"{settings.encoder_tolerance_mm:g} mm / {settings.encoder_tolerance_deg:g} deg)")
-    return d_mm, d_deg
+    return check_encoder_pose(fit.current_pose, encoder, settings.encoder_tolerance_mm,
+                              settings.encoder_tolerance_deg)
 
 
 @dataclass(frozen=True)

@@ -175,15 +175,21 @@ def _check_residuals(groups: dict[str, _Group], fits: list[GroupFit], sol: _Solu
     raise FitError(diagnose(data, tolerance_mm, (worst.name, worst.residual_mm)))
 
 
-def _check_encoders(current: Pose, encoder: Pose, options: FitOptions) -> tuple[float, float]:
+def check_encoder_pose(current: Pose, encoder: Pose, tolerance_mm: float,
+                       tolerance_deg: float) -> tuple[float, float]:
+    """A fitted current pose against the encoders' pose: (|Δxyz| mm, max |Δangle| deg).
+
+    Raises:
+        FitError: beyond ``tolerance_mm`` or ``tolerance_deg``, naming both poses.
+    """
     d = pose_difference(current.as_array(), encoder.as_array())
     d_mm = float(np.linalg.norm(d[:3]))
     d_deg = float(np.max(np.abs(d[3:])))
-    if d_mm > options.encoder_tolerance_mm or d_deg > options.encoder_tolerance_deg:
+    if d_mm > tolerance_mm or d_deg > tolerance_deg:
         raise FitError(
             f"the fitted current pose {current} disagrees with the encoder pose {encoder}: "
-            f"{d_mm:.3f} mm / {d_deg:.4f} deg apart (tolerance {options.encoder_tolerance_mm:g}"
-            f" mm / {options.encoder_tolerance_deg:g} deg)")
+            f"{d_mm:.3f} mm / {d_deg:.4f} deg apart (tolerance {tolerance_mm:g}"
+            f" mm / {tolerance_deg:g} deg)")
     return d_mm, d_deg
 
 
@@ -240,8 +246,8 @@ def fit_measurement(m: Measurement, mechanism: Mechanism, options: FitOptions = 
     goal, contact, current = sol.goal.pose(), sol.contact.pose(), sol.moving.pose()
     check_reachable(mechanism, goal.as_array(), "fitted goal pose")
     check_reachable(mechanism, contact.as_array(), "fitted contact pose")
-    diff = (None, None) if encoder_pose is None else _check_encoders(current, encoder_pose,
-                                                                      options)
+    diff = (None, None) if encoder_pose is None else check_encoder_pose(
+        current, encoder_pose, options.encoder_tolerance_mm, options.encoder_tolerance_deg)
     seed = content_seed(m) if options.seed is None else options.seed
     goal_sigma, current_sigma = _monte_carlo(m, groups, weights, sigmas, sol, options, seed)
     reliability = _reliability(m, groups, weights, sigmas, sol, options)

@@ -39,6 +39,19 @@ class TimeBound:
     slowest_joint: int
 
 
+def _rest_to_rest(distance: float, max_velocity: float, max_accel: float,
+                  max_jerk: float) -> tuple[Result, Trajectory]:
+    """ruckig's time-optimal move of one joint from rest at 0 to rest at ``distance``."""
+    inp = InputParameter(1)
+    inp.current_position = [0.0]
+    inp.target_position = [float(distance)]
+    inp.max_velocity = [float(max_velocity)]
+    inp.max_acceleration = [float(max_accel)]
+    inp.max_jerk = [float(max_jerk)]
+    trajectory = Trajectory(1)
+    return Ruckig(1).calculate(inp, trajectory), trajectory
+
+
 def joint_time_optimal_s(distance: float, max_velocity: float, max_accel: float,
                          max_jerk: float) -> tuple[float, float, float]:
     """Time-optimal rest-to-rest duration of a single joint move by ``distance`` (ruckig).
@@ -48,14 +61,7 @@ def joint_time_optimal_s(distance: float, max_velocity: float, max_accel: float,
     Raises:
         PlanningError: ruckig refuses the input (e.g. a non-positive limit).
     """
-    inp = InputParameter(1)
-    inp.current_position = [0.0]
-    inp.target_position = [float(distance)]
-    inp.max_velocity = [float(max_velocity)]
-    inp.max_acceleration = [float(max_accel)]
-    inp.max_jerk = [float(max_jerk)]
-    trajectory = Trajectory(1)
-    result = Ruckig(1).calculate(inp, trajectory)
+    result, trajectory = _rest_to_rest(distance, max_velocity, max_accel, max_jerk)
     if result not in (Result.Working, Result.Finished):
         raise PlanningError(f"ruckig cannot time a move of {distance} with limits "
                             f"v={max_velocity}, a={max_accel}, j={max_jerk}: {result}")
@@ -71,14 +77,7 @@ def time_optimal_profile(distance: float, max_velocity: float, max_accel: float,
         ``(t_s, fraction)``: ``n_samples`` times from 0 to the duration and the position as a
         fraction of ``distance`` (0 -> 1), for seeding the optimiser with good shapes.
     """
-    inp = InputParameter(1)
-    inp.current_position = [0.0]
-    inp.target_position = [float(distance)]
-    inp.max_velocity = [float(max_velocity)]
-    inp.max_acceleration = [float(max_accel)]
-    inp.max_jerk = [float(max_jerk)]
-    trajectory = Trajectory(1)
-    Ruckig(1).calculate(inp, trajectory)
+    _, trajectory = _rest_to_rest(distance, max_velocity, max_accel, max_jerk)
     t = np.linspace(0.0, float(trajectory.duration), n_samples)
     pos = np.array([trajectory.at_time(float(ti))[0][0] for ti in t])
     return t, pos / float(distance)

@@ -57,19 +57,8 @@ def frame_messages(frames: tuple[RecordedFrame, ...] | list[RecordedFrame],
     t0_s = frames[0].log_time_ns / 1e9
     h0_s = frames[0].host_time_s
     for f in frames:
-        yield can.Message(
-            timestamp=t0_s + (f.host_time_s - h0_s),
-            arbitration_id=f.arbitration_id,
-            is_extended_id=f.is_extended_id,
-            is_remote_frame=f.is_remote_frame,
-            is_error_frame=f.is_error_frame,
-            is_fd=f.is_fd,
-            bitrate_switch=f.bitrate_switch,
-            dlc=f.dlc,
-            data=f.data,
-            is_rx=f.direction is Direction.RX,
-            channel=0,
-        )
+        yield f.to_message(t0_s + (f.host_time_s - h0_s), is_rx=f.direction is Direction.RX,
+                           channel=0)
 
 
 def _window(rec: Recording, start_s: float | None, end_s: float | None) -> list[RecordedFrame]:

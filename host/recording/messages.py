@@ -82,27 +82,11 @@ class ChannelMethods:
         """
         if len(positions) != 8:
             raise ValueError(f"setpoint needs 8 joint positions, got {len(positions)}")
-        text = enc.SETPOINT_FMT % (
-            float(motion_time_s),
-            float(host_time_s),
-            time.monotonic(),
-            *map(float, positions),
-        )
-        if enc.nonfinite(text):
-            values = [
-                float(motion_time_s),
-                float(host_time_s),
-                time.monotonic(),
-                *map(float, positions),
-            ]
-            names = ["motion_time_s", "host_time_s", "sent_host_time_s", *ch.JOINT_FIELDS]
-            data = enc.dumps(dict(zip(names, values, strict=True)), omit_missing=True)
-        else:
-            data = text.encode()
-        now_ns = self._clock_ns()
-        self._write(self._setpoint_id, data, log_time_ns=now_ns)
-        self._write(self._setpoint_states_id, native.joint_states(now_ns, positions),
-                    log_time_ns=now_ns)
+        values = (float(motion_time_s), float(host_time_s), time.monotonic(),
+                  *map(float, positions))
+        names = ("motion_time_s", "host_time_s", "sent_host_time_s", *ch.JOINT_FIELDS)
+        self._joints(enc.SETPOINT_FMT, names, values, positions, self._setpoint_id,
+                     self._setpoint_states_id)
 
     def feedback(
         self,
@@ -124,18 +108,24 @@ class ChannelMethods:
         """
         if len(positions) != 8 or len(statuswords) != 8:
             raise ValueError("feedback needs 8 positions and 8 statuswords")
-        values = (float(drive_time_s), float(host_time_s), *map(float, positions))
-        text = enc.FEEDBACK_FMT % (*values, *map(int, statuswords))
+        values = (float(drive_time_s), float(host_time_s), *map(float, positions),
+                  *map(int, statuswords))
+        names = ("drive_time_s", "host_time_s", *ch.JOINT_FIELDS, *ch.STATUSWORD_FIELDS)
+        self._joints(enc.FEEDBACK_FMT, names, values, positions, self._feedback_id,
+                     self._feedback_states_id)
+
+    def _joints(self, fmt: str, names: Sequence[str], values: Sequence[float], positions:
+                Sequence[float], channel_id: int, states_id: int) -> None:
+        """One joint record: the JSON line (``fmt`` unless a value is not finite) and its
+        ``sensor_msgs/JointState`` twin, both at one log time."""
+        text = fmt % tuple(values)
         if enc.nonfinite(text):
-            names = ["drive_time_s", "host_time_s", *ch.JOINT_FIELDS, *ch.STATUSWORD_FIELDS]
-            both = (*values, *map(int, statuswords))
-            data = enc.dumps(dict(zip(names, both, strict=True)), omit_missing=True)
+            data = enc.dumps(dict(zip(names, values, strict=True)), omit_missing=True)
         else:
             data = text.encode()
         now_ns = self._clock_ns()
-        self._write(self._feedback_id, data, log_time_ns=now_ns)
-        self._write(self._feedback_states_id, native.joint_states(now_ns, positions),
-                    log_time_ns=now_ns)
+        self._write(channel_id, data, log_time_ns=now_ns)
+        self._write(states_id, native.joint_states(now_ns, positions), log_time_ns=now_ns)
 
     def pose(self, host_time_s: float, pose: Sequence[float], residual_mm: float) -> None:
         """Record the forward-kinematics pose on ``/pose/feedback``.

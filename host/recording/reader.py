@@ -117,8 +117,10 @@ class RecordedFrame:
     dlc: int
     data: bytes
 
-    def to_message(self, timestamp_s: float = 0.0) -> can.Message:
-        """The frame as a python-can message (for sending it again)."""
+    def to_message(self, timestamp_s: float = 0.0, is_rx: bool = True,
+                   channel: int | None = None) -> can.Message:
+        """The frame as a python-can message (for sending it again, or for a CAN log file);
+        ``is_rx`` and ``channel`` as python-can spells them (its defaults)."""
         return can.Message(
             timestamp=timestamp_s,
             arbitration_id=self.arbitration_id,
@@ -129,6 +131,8 @@ class RecordedFrame:
             bitrate_switch=self.bitrate_switch,
             dlc=self.dlc,
             data=self.data,
+            is_rx=is_rx,
+            channel=channel,
         )
 
 
