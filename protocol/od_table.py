@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import Any
 
 from dockctl.protocol import objects as od
 from dockctl.protocol import pdo, timing
@@ -60,33 +61,25 @@ I8, I16, I32 = DataType.INTEGER8, DataType.INTEGER16, DataType.INTEGER32
 STR = DataType.VISIBLE_STRING
 
 
-def var(
-    index: int,
-    name: str,
-    dtype: DataType,
-    access: str,
-    default: int | str,
-    pdo_mappable: bool = False,
-    unit: str = "",
-) -> Obj:
-    return Obj(
-        index, name, ObjectType.VAR, ((0, Entry(name, dtype, access, default, pdo_mappable, unit)),)
-    )
+#: One entry of an ARRAY/RECORD in the table below (Entry's fields, in their order).
+e = Entry
+
+
+def var(index: int, name: str, *entry: Any, **options: Any) -> Obj:
+    """A VAR object: one entry at sub-index 0 named as the object (``entry``, ``options``: the
+    rest of Entry's fields: data type, access, default, pdo_mappable, unit)."""
+    return Obj(index, name, ObjectType.VAR, ((0, Entry(name, *entry, **options)),))
 
 
 def group(index: int, name: str, kind: ObjectType, *subs: tuple[int, Entry]) -> Obj:
     return Obj(index, name, kind, subs)
 
 
-def e(
-    name: str,
-    dtype: DataType,
-    access: str,
-    default: int | str,
-    pdo_mappable: bool = False,
-    unit: str = "",
-) -> Entry:
-    return Entry(name, dtype, access, default, pdo_mappable, unit)
+def ratio(index: int, name: str, numerator: Entry, divisor_name: str) -> Obj:
+    """A CiA 402 scaling ratio (0x608F, 0x6091, 0x6092): sub-index 1 over sub-index 2, the
+    divisor a U32 of default 1."""
+    return group(index, name, ObjectType.ARRAY, (1, numerator),
+                 (2, e(divisor_name, U32, "rw", 1)))
 
 
 def _pdo_objects() -> list[Obj]:
@@ -327,27 +320,11 @@ OBJECTS: tuple[Obj, ...] = (
     var(od.PROFILE_ACCELERATION, "Profile acceleration", U32, "rw", 10000, unit="counts/s2"),
     var(od.PROFILE_DECELERATION, "Profile deceleration", U32, "rw", 10000, unit="counts/s2"),
     var(od.QUICK_STOP_DECELERATION, "Quick stop deceleration", U32, "rw", 50000, unit="counts/s2"),
-    group(
-        od.POSITION_ENCODER_RESOLUTION,
-        "Position encoder resolution",
-        ObjectType.ARRAY,
-        (1, e("Encoder increments", U32, "rw", 5000)),
-        (2, e("Motor revolutions", U32, "rw", 1)),
-    ),
-    group(
-        od.GEAR_RATIO,
-        "Gear ratio",
-        ObjectType.ARRAY,
-        (1, e("Motor revolutions", U32, "rw", 1)),
-        (2, e("Shaft revolutions", U32, "rw", 1)),
-    ),
-    group(
-        od.FEED_CONSTANT,
-        "Feed constant",
-        ObjectType.ARRAY,
-        (1, e("Feed", U32, "rw", 5000, unit="0.001 mm or 0.001 deg")),
-        (2, e("Shaft revolutions", U32, "rw", 1)),
-    ),
+    ratio(od.POSITION_ENCODER_RESOLUTION, "Position encoder resolution",
+          e("Encoder increments", U32, "rw", 5000), "Motor revolutions"),
+    ratio(od.GEAR_RATIO, "Gear ratio", e("Motor revolutions", U32, "rw", 1), "Shaft revolutions"),
+    ratio(od.FEED_CONSTANT, "Feed constant",
+          e("Feed", U32, "rw", 5000, unit="0.001 mm or 0.001 deg"), "Shaft revolutions"),
     var(od.HOMING_METHOD, "Homing method", I8, "rw", 37),
     group(
         od.HOMING_SPEEDS,

@@ -25,6 +25,7 @@ import enum
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import ClassVar
 
 from dockctl.protocol import objects as od
 from dockctl.protocol import timing
@@ -174,12 +175,31 @@ def _decoding(what: str) -> Iterator[None]:
         raise DecodeError(f"{what}: {err}") from err
 
 
-_RPDO1 = struct.Struct("<Hb")
+class _Pdo:
+    """What every PDO codec below shares: its CAN function and its byte layout (the table
+    above); ``node_id`` is each message's first field."""
+
+    _function: ClassVar[Function]
+    _layout: ClassVar[struct.Struct]
+    node_id: int  # a field of each message (a dataclass takes no field from this base)
+
+    def _frame(self, *values: int) -> tuple[int, bytes]:
+        return cob_id(self._function, self.node_id), self._layout.pack(*values)
+
+    @classmethod
+    def _unpack(cls, can_id: int, data: bytes) -> tuple[int, tuple]:
+        """(node id, the values in layout order) of a frame of this PDO."""
+        node_id = _expect(can_id, cls._function)
+        check_length(cls._function.name, data, cls._layout.size)
+        return node_id, cls._layout.unpack(data)
 
 
 @dataclass(frozen=True)
-class ControlPdo:
+class ControlPdo(_Pdo):
     """RPDO1: controlword and mode of operation (event-driven, acted on at reception)."""
+
+    _function = Function.RPDO1
+    _layout = struct.Struct("<Hb")
 
     node_id: int
     controlword: int
@@ -191,14 +211,12 @@ class ControlPdo:
         check_enum("op_mode", self.op_mode, OpMode)
 
     def encode(self) -> tuple[int, bytes]:
-        data = _RPDO1.pack(self.controlword, self.op_mode.value)
-        return cob_id(Function.RPDO1, self.node_id), data
+        return self._frame(self.controlword, self.op_mode.value)
 
     @classmethod
     def decode(cls, can_id: int, data: bytes) -> ControlPdo:
-        node_id = _expect(can_id, Function.RPDO1)
-        check_length("RPDO1", data, _RPDO1.size)
-        controlword, mode = _RPDO1.unpack(data)
+        node_id, values = cls._unpack(can_id, data)
+        controlword, mode = values
         with _decoding("RPDO1"):
             return cls(node_id, controlword, enum_from("op_mode", mode, OpMode))
 
@@ -210,11 +228,8 @@ class SetpointFlags(enum.IntFlag):
     END = 1  # last setpoint of the stream: hold it afterwards, no underrun
 
 
-_RPDO2 = struct.Struct("<iHB")
-
-
 @dataclass(frozen=True)
-class SetpointPdo:
+class SetpointPdo(_Pdo):
     """RPDO2: one interpolated-position setpoint for one slot (one frame per axis per period).
 
     Attributes:
@@ -222,6 +237,9 @@ class SetpointPdo:
         slot: 0x2010:01, slot index mod 2^16 (0 = the slot applied at the start SYNC).
         flags: 0x2010:02, :class:`SetpointFlags`.
     """
+
+    _function = Function.RPDO2
+    _layout = struct.Struct("<iHB")
 
     node_id: int
     position_counts: int
@@ -236,28 +254,26 @@ class SetpointPdo:
             raise EncodeError(f"flags must be SetpointFlags, got {self.flags!r}")
 
     def encode(self) -> tuple[int, bytes]:
-        data = _RPDO2.pack(self.position_counts, self.slot, int(self.flags))
-        return cob_id(Function.RPDO2, self.node_id), data
+        return self._frame(self.position_counts, self.slot, int(self.flags))
 
     @classmethod
     def decode(cls, can_id: int, data: bytes) -> SetpointPdo:
-        node_id = _expect(can_id, Function.RPDO2)
-        check_length("RPDO2", data, _RPDO2.size)
-        position, slot, flags = _RPDO2.unpack(data)
+        node_id, values = cls._unpack(can_id, data)
+        position, slot, flags = values
         if flags & ~int(SetpointFlags.END):
             raise DecodeError(f"RPDO2: reserved setpoint flag bits set in 0x{flags:02X}")
         return cls(node_id, position, slot, SetpointFlags(flags))
 
 
-_RPDO3 = struct.Struct("<iI")
-
-
 @dataclass(frozen=True)
-class TargetPdo:
+class TargetPdo(_Pdo):
     """RPDO3: profile-position target (0x607A) and profile velocity (0x6081), counts, counts/s.
 
     Taken on the next rising edge of controlword bit 4 (new set-point) in mode 1.
     """
+
+    _function = Function.RPDO3
+    _layout = struct.Struct("<iI")
 
     node_id: int
     target_position_counts: int
@@ -269,21 +285,16 @@ class TargetPdo:
         check_int("profile_velocity_counts_s", self.profile_velocity_counts_s, U32)
 
     def encode(self) -> tuple[int, bytes]:
-        data = _RPDO3.pack(self.target_position_counts, self.profile_velocity_counts_s)
-        return cob_id(Function.RPDO3, self.node_id), data
+        return self._frame(self.target_position_counts, self.profile_velocity_counts_s)
 
     @classmethod
     def decode(cls, can_id: int, data: bytes) -> TargetPdo:
-        node_id = _expect(can_id, Function.RPDO3)
-        check_length("RPDO3", data, _RPDO3.size)
-        return cls(node_id, *_RPDO3.unpack(data))
-
-
-_TPDO1 = struct.Struct("<iHH")
+        node_id, values = cls._unpack(can_id, data)
+        return cls(node_id, *values)
 
 
 @dataclass(frozen=True)
-class FeedbackPdo:
+class FeedbackPdo(_Pdo):
     """TPDO1: feedback once per interpolation period (0x60C2) by the drive's clock.
 
     Attributes:
@@ -293,6 +304,9 @@ class FeedbackPdo:
             SYNC, so during a stream it is the slot applied in this period. A step of more than
             one between consecutive frames means a lost frame.
     """
+
+    _function = Function.TPDO1
+    _layout = struct.Struct("<iHH")
 
     node_id: int
     position_counts: int
@@ -306,24 +320,22 @@ class FeedbackPdo:
         check_int("period_counter", self.period_counter, U16)
 
     def encode(self) -> tuple[int, bytes]:
-        data = _TPDO1.pack(self.position_counts, self.statusword, self.period_counter)
-        return cob_id(Function.TPDO1, self.node_id), data
+        return self._frame(self.position_counts, self.statusword, self.period_counter)
 
     @classmethod
     def decode(cls, can_id: int, data: bytes) -> FeedbackPdo:
-        node_id = _expect(can_id, Function.TPDO1)
-        check_length("TPDO1", data, _TPDO1.size)
+        node_id, values = cls._unpack(can_id, data)
         with _decoding("TPDO1"):
-            return cls(node_id, *_TPDO1.unpack(data))
-
-
-_TPDO2 = struct.Struct("<HbH")
+            return cls(node_id, *values)
 
 
 @dataclass(frozen=True)
-class StatusPdo:
+class StatusPdo(_Pdo):
     """TPDO2: sent at once whenever statusword, mode display or error code changes, and every
     0x1801:05 ms (default 100 ms) without a change."""
+
+    _function = Function.TPDO2
+    _layout = struct.Struct("<HbH")
 
     node_id: int
     statusword: int
@@ -337,16 +349,13 @@ class StatusPdo:
         object.__setattr__(self, "error_code", code_from(self.error_code))
 
     def encode(self) -> tuple[int, bytes]:
-        data = _TPDO2.pack(
-            self.statusword, self.op_mode_display.value, code_value(self.error_code)
-        )
-        return cob_id(Function.TPDO2, self.node_id), data
+        return self._frame(self.statusword, self.op_mode_display.value,
+                           code_value(self.error_code))
 
     @classmethod
     def decode(cls, can_id: int, data: bytes) -> StatusPdo:
-        node_id = _expect(can_id, Function.TPDO2)
-        check_length("TPDO2", data, _TPDO2.size)
-        statusword, mode, code = _TPDO2.unpack(data)
+        node_id, values = cls._unpack(can_id, data)
+        statusword, mode, code = values
         with _decoding("TPDO2"):
             return cls(
                 node_id,
@@ -356,12 +365,12 @@ class StatusPdo:
             )
 
 
-_TPDO3 = struct.Struct("<ii")
-
-
 @dataclass(frozen=True)
-class DiagnosticsPdo:
+class DiagnosticsPdo(_Pdo):
     """TPDO3 (disabled by default): velocity actual (counts/s), following error (counts)."""
+
+    _function = Function.TPDO3
+    _layout = struct.Struct("<ii")
 
     node_id: int
     velocity_counts_s: int
@@ -373,11 +382,9 @@ class DiagnosticsPdo:
         check_int("following_error_counts", self.following_error_counts, I32)
 
     def encode(self) -> tuple[int, bytes]:
-        data = _TPDO3.pack(self.velocity_counts_s, self.following_error_counts)
-        return cob_id(Function.TPDO3, self.node_id), data
+        return self._frame(self.velocity_counts_s, self.following_error_counts)
 
     @classmethod
     def decode(cls, can_id: int, data: bytes) -> DiagnosticsPdo:
-        node_id = _expect(can_id, Function.TPDO3)
-        check_length("TPDO3", data, _TPDO3.size)
-        return cls(node_id, *_TPDO3.unpack(data))
+        node_id, values = cls._unpack(can_id, data)
+        return cls(node_id, *values)

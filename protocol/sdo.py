@@ -12,6 +12,7 @@ from __future__ import annotations
 import enum
 import struct
 from dataclasses import dataclass
+from typing import ClassVar, Self
 
 from dockctl.protocol._fields import U8, U16, U32, check_enum, check_int, check_length
 from dockctl.protocol.cobid import Function, check_node_id, cob_id, parse_cob_id
@@ -91,7 +92,7 @@ class _Direction:
     bare_name: str  # how a decode error names the bare kind
     abort_kind: enum.Enum
 
-    def check(self, msg: SdoRequest | SdoResponse) -> None:
+    def check(self, msg: _Sdo) -> None:
         check_node_id(msg.node_id)
         check_enum("kind", msg.kind, self.kinds)
         check_int("index", msg.index, U16)
@@ -104,7 +105,7 @@ class _Direction:
         if msg.kind is not self.abort_kind and msg.abort_code:
             raise EncodeError("abort_code only in an abort")
 
-    def encode(self, msg: SdoRequest | SdoResponse) -> tuple[int, bytes]:
+    def encode(self, msg: _Sdo) -> tuple[int, bytes]:
         can_id = cob_id(self.function, msg.node_id)
         if msg.kind is self.data_kind:
             return can_id, _pack_expedited(self.data_command, msg.index, msg.subindex, msg.data)
@@ -142,44 +143,41 @@ _RESPONSE = _Direction("response", Function.SDO_TX, SdoResponseKind, SdoResponse
 
 
 @dataclass(frozen=True)
-class SdoRequest:
-    """An expedited SDO request from the host to drive ``node_id``."""
+class _Sdo:
+    """The fields, checks, encoding and decoding of both directions (``_direction`` says
+    which; each direction narrows ``kind`` to its own enum)."""
+
+    _direction: ClassVar[_Direction]
 
     node_id: int
-    kind: SdoRequestKind
+    kind: enum.Enum
     index: int
     subindex: int
-    data: bytes = b""  # DOWNLOAD only: 1..4 bytes, little endian value
+    data: bytes = b""  # the data kind only (DOWNLOAD / UPLOAD): 1..4 bytes, little endian
     abort_code: int = 0  # ABORT only
 
     def __post_init__(self) -> None:
-        _REQUEST.check(self)
+        self._direction.check(self)
 
     def encode(self) -> tuple[int, bytes]:
-        return _REQUEST.encode(self)
+        return self._direction.encode(self)
 
     @classmethod
-    def decode(cls, can_id: int, data: bytes) -> SdoRequest:
-        return cls(*_REQUEST.decode(can_id, data))
+    def decode(cls, can_id: int, data: bytes) -> Self:
+        return cls(*cls._direction.decode(can_id, data))
 
 
 @dataclass(frozen=True)
-class SdoResponse:
-    """An expedited SDO response from drive ``node_id`` to the host."""
+class SdoRequest(_Sdo):
+    """An expedited SDO request from the host to drive ``node_id`` (data: DOWNLOAD only)."""
 
-    node_id: int
+    _direction = _REQUEST
+    kind: SdoRequestKind
+
+
+@dataclass(frozen=True)
+class SdoResponse(_Sdo):
+    """An expedited SDO response from drive ``node_id`` to the host (data: UPLOAD only)."""
+
+    _direction = _RESPONSE
     kind: SdoResponseKind
-    index: int
-    subindex: int
-    data: bytes = b""  # UPLOAD only: 1..4 bytes
-    abort_code: int = 0  # ABORT only
-
-    def __post_init__(self) -> None:
-        _RESPONSE.check(self)
-
-    def encode(self) -> tuple[int, bytes]:
-        return _RESPONSE.encode(self)
-
-    @classmethod
-    def decode(cls, can_id: int, data: bytes) -> SdoResponse:
-        return cls(*_RESPONSE.decode(can_id, data))

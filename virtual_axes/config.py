@@ -252,10 +252,22 @@ def _axis(name: str, raw: dict[str, Any], rng: random.Random) -> AxisConfig:
     node_id = int(base["node_id"])
     if not 1 <= node_id <= 127:
         raise ConfigError(f"{name}.node_id={node_id} must be within 1..127")
-    stroke = base["stroke_" + unit]
-    if not (isinstance(stroke, (list, tuple)) and len(stroke) == 2 and stroke[0] < stroke[1]):
-        raise ConfigError(f"{name}.stroke_{unit}={stroke!r}: expected [min, max] with min < max")
-    stroke_min, stroke_max = float(stroke[0]), float(stroke[1])
+    drive = _drive_train(name, kind, base)
+    travel = _travel(name, unit, base, rng)  # draws the initial position before power_up
+    brake = base.get("brake", False)
+    if not isinstance(brake, bool):
+        raise ConfigError(f"{name}.brake={brake!r}: expected true or false")
+    engage_s = _non_negative(name, "brake_engage_time_s", base.get("brake_engage_time_s", 0.03))
+    if engage_s > 1.0:
+        raise ConfigError(f"{name}.brake_engage_time_s={engage_s} must be within 0..1 s")
+    power_up = base.get("power_up_counts")
+    power_up = rng.randrange(-(2**20), 2**20) if power_up is None else int(power_up)
+    return AxisConfig(name=name, node_id=node_id, kind=kind, power_up_counts=power_up,
+                      brake_fitted=brake, brake_engage_time_s=engage_s, **drive, **travel)
+
+
+def _drive_train(name: str, kind: JointKind, base: dict[str, Any]) -> dict[str, Any]:
+    """The AxisConfig fields of the motor, screw or worm gear and feedback sensor."""
     steps = int(base["full_steps_per_rev"])
     micro = int(base["microsteps"])
     if steps <= 0 or micro <= 0:
@@ -283,6 +295,22 @@ def _axis(name: str, raw: dict[str, Any], rng: random.Random) -> AxisConfig:
             resolution = 360.0 / gear / counts_per_rev
         else:
             resolution = 360.0 / counts_per_rev
+    return {
+        "lead_mm": lead_mm, "gear_ratio": gear, "full_steps_per_rev": steps,
+        "microsteps": micro, "feedback_resolution_au": resolution, "encoder_location": location,
+        "encoder_lines": lines, "backdrive_speed_au_s": backdrive,
+        "max_step_rate_hz": _positive(name, "max_step_rate_hz", base["max_step_rate_hz"]),
+        "follow_time_constant_s": _positive(name, "follow_time_constant_s",
+                                            base["follow_time_constant_s"]),
+    }
+
+
+def _travel(name: str, unit: str, base: dict[str, Any], rng: random.Random) -> dict[str, Any]:
+    """The AxisConfig fields of the stroke, switches, end stops and power-up position."""
+    stroke = base["stroke_" + unit]
+    if not (isinstance(stroke, (list, tuple)) and len(stroke) == 2 and stroke[0] < stroke[1]):
+        raise ConfigError(f"{name}.stroke_{unit}={stroke!r}: expected [min, max] with min < max")
+    stroke_min, stroke_max = float(stroke[0]), float(stroke[1])
     overtravel = _positive(name, f"limit_overtravel_{unit}", base[f"limit_overtravel_{unit}"])
     hard = _positive(name, f"hard_stop_overtravel_{unit}", base[f"hard_stop_overtravel_{unit}"])
     home = float(base[f"home_switch_{unit}"])
@@ -299,41 +327,12 @@ def _axis(name: str, raw: dict[str, Any], rng: random.Random) -> AxisConfig:
     side = base.get("home_switch_side", "positive")
     if side not in ("positive", "negative"):
         raise ConfigError(f"{name}.home_switch_side={side!r}: expected positive or negative")
-    brake = base.get("brake", False)
-    if not isinstance(brake, bool):
-        raise ConfigError(f"{name}.brake={brake!r}: expected true or false")
-    engage_s = _non_negative(name, "brake_engage_time_s", base.get("brake_engage_time_s", 0.03))
-    if engage_s > 1.0:
-        raise ConfigError(f"{name}.brake_engage_time_s={engage_s} must be within 0..1 s")
-    power_up = base.get("power_up_counts")
-    power_up = rng.randrange(-(2**20), 2**20) if power_up is None else int(power_up)
-    return AxisConfig(
-        name=name,
-        node_id=node_id,
-        kind=kind,
-        lead_mm=lead_mm,
-        gear_ratio=gear,
-        full_steps_per_rev=steps,
-        microsteps=micro,
-        max_step_rate_hz=_positive(name, "max_step_rate_hz", base["max_step_rate_hz"]),
-        follow_time_constant_s=_positive(
-            name, "follow_time_constant_s", base["follow_time_constant_s"]
-        ),
-        feedback_resolution_au=resolution,
-        stroke_min_au=stroke_min,
-        stroke_max_au=stroke_max,
-        limit_overtravel_au=overtravel,
-        hard_stop_overtravel_au=hard,
-        home_switch_au=home,
-        initial_position_au=initial,
-        power_up_counts=power_up,
-        encoder_location=location,
-        home_switch_positive=side == "positive",
-        encoder_lines=lines,
-        backdrive_speed_au_s=backdrive,
-        brake_fitted=brake,
-        brake_engage_time_s=engage_s,
-    )
+    return {
+        "stroke_min_au": stroke_min, "stroke_max_au": stroke_max,
+        "limit_overtravel_au": overtravel, "hard_stop_overtravel_au": hard,
+        "home_switch_au": home, "home_switch_positive": side == "positive",
+        "initial_position_au": initial,
+    }
 
 
 def config_from_dict(raw: dict[str, Any] | None) -> DriveSetConfig:

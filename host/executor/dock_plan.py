@@ -15,16 +15,13 @@ from dockctl.host.executor.motion import run_stream
 from dockctl.host.executor.planner_process import PlannerJob
 from dockctl.host.executor.profiles import pose_line_profile
 from dockctl.host.executor.session import Session
-from dockctl.host.executor.start_check import START_STEP_DEG, START_STEP_MM
+from dockctl.host.executor.start_check import START_STEP
 from dockctl.host.planning import Pose
 from dockctl.host.planning.output import plan_document
 from dockctl.host.planning.pace import Margins, peak_fractions
 from dockctl.host.planning.problem import PlannerOptions
 from dockctl.host.recording import EventKind
-from dockctl.protocol.joints import JOINTS
 
-#: how far a plan's first joints may be from the measured ones without a line onto them
-START_STEP = np.array([START_STEP_DEG if j.unit == "deg" else START_STEP_MM for j in JOINTS])
 
 Say = Callable[[str], None]
 Bar = Callable[[str, float], AbstractContextManager[Callable[..., None]]]

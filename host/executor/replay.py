@@ -24,7 +24,7 @@ from dockctl.host.errors import InputError, MotionAborted
 from dockctl.host.executor.motion import measured_pose, run_stream
 from dockctl.host.executor.profiles import pose_line_profile, resample_profile
 from dockctl.host.executor.session import Session
-from dockctl.host.executor.start_check import START_STEP_DEG, START_STEP_MM
+from dockctl.host.executor.start_check import START_STEP, per_joint, worst_joint
 from dockctl.host.planning import Pose, forward
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.planning.sampled import verify_samples
@@ -107,11 +107,10 @@ def _without_start_step(p: np.ndarray, dt_s: float, mech: Mechanism, what: str) 
     if len(out) < 4:
         return out
     start = _REST_START @ out[1:4]
-    tol = np.array([START_STEP_DEG if j.unit == "deg" else START_STEP_MM for j in JOINTS])
-    allowed = tol + mech.limits_array()[1] * dt_s
+    allowed = START_STEP + mech.limits_array()[1] * dt_s
     lead = np.abs(start - out[0])
-    if (lead > allowed).any():
-        j = int(np.argmax(lead - allowed))
+    j = worst_joint(lead, allowed)
+    if j is not None:
         raise InputError(f"{what} starts with a step: {JOINT_NAMES[j]} {lead[j]:.3f} "
                          f"{JOINTS[j].unit} from slot 0 to where slot 1 moves from (at most "
                          f"{allowed[j]:.3f})")
@@ -179,19 +178,17 @@ def execute_replay(session: Session, plan: ReplayPlan,
     cfg = session.cfg
     if session.machine.state is not MachineState.HOMED:
         raise MotionAborted("replay refused: machine is not homed (use --home)")
-    tol = np.array([cfg.tolerances.plan_start_deg if j.unit == "deg" else
-                    cfg.tolerances.plan_start_mm for j in JOINTS])
-    step = np.array([START_STEP_DEG if j.unit == "deg" else START_STEP_MM for j in JOINTS])
+    tol = per_joint(cfg.tolerances.plan_start_mm, cfg.tolerances.plan_start_deg)
     total = 0.0
     for i, setpoints in enumerate(plan.segments):
         current = np.asarray(session.axes.positions())
         d = np.abs(current - setpoints[0])
-        if (d > tol).any():
-            j = int(np.argmax(d - tol))
+        j = worst_joint(d, tol)
+        if j is not None:
             raise InputError(f"segment {i + 1} starts with {JOINT_NAMES[j]} at "
                              f"{setpoints[0][j]:.3f}, machine stands at {current[j]:.3f} "
                              f"(tolerance {tol[j]})")
-        if (d > step).any():  # near, not at, the start: a short jerk-limited move there first
+        if (d > START_STEP).any():  # near, not at, the start: a short jerk-limited move there first
             start, _ = measured_pose(session)
             there = Pose.from_sequence(np.asarray(forward(session.mech, setpoints[0]).poses,
                                                   dtype=float))

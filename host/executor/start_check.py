@@ -28,6 +28,22 @@ from dockctl.protocol.joints import JOINT_NAMES, JOINTS
 #: ten 0.0004° counts for the rotary tables, deg.
 START_STEP_MM = 0.02
 START_STEP_DEG = 0.004
+
+
+def per_joint(value_mm: float, value_deg: float) -> np.ndarray:
+    """(8,) one value per joint in its own unit: ``value_deg`` for J4/J8, else ``value_mm``."""
+    return np.array([value_deg if j.unit == "deg" else value_mm for j in JOINTS])
+
+
+def worst_joint(deviation: np.ndarray, allowed: np.ndarray) -> int | None:
+    """The joint farthest beyond what it is allowed, or None when every joint is within."""
+    if (deviation > allowed).any():
+        return int(np.argmax(deviation - allowed))
+    return None
+
+
+#: ``START_STEP_MM`` / ``START_STEP_DEG`` per joint.
+START_STEP = per_joint(START_STEP_MM, START_STEP_DEG)
 #: How far the two roll tables may disagree at rest: they turn one rigid segment, so after
 #: homing they read the same within a few counts; ten times the start step, deg.
 ROLL_TOLERANCE_DEG = 10 * START_STEP_DEG
@@ -85,7 +101,7 @@ def check_stream_start(mech: Mechanism, measured: np.ndarray, setpoints: np.ndar
     span_err = float(fk.span_error_mm)
     span = mech.support_x_mm[1] - mech.support_x_mm[0]
     step = np.abs(sp[0] - measured)
-    tol = np.array([START_STEP_DEG if j.unit == "deg" else START_STEP_MM for j in JOINTS])
+    tol = START_STEP
     if abs(span_err) > rigid_tolerance_mm:
         off = [int(j) for j in np.nonzero(step > tol)[0]] or [0, 4]
         raise MotionAborted(

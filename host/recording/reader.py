@@ -21,8 +21,17 @@ from dockctl.host.recording.errors import RecordingError
 from dockctl.host.recording.scan import RecordScan
 
 
+class _Series:
+    """A channel as arrays: as many rows as log times."""
+
+    log_time_ns: np.ndarray  # a field of each series
+
+    def __len__(self) -> int:
+        return len(self.log_time_ns)
+
+
 @dataclasses.dataclass(frozen=True)
-class SetpointSeries:
+class SetpointSeries(_Series):
     """``/joints/setpoint`` as arrays (N rows, log order).
 
     Attributes:
@@ -37,12 +46,8 @@ class SetpointSeries:
     host_time_s: np.ndarray
     positions: np.ndarray
 
-    def __len__(self) -> int:
-        return len(self.log_time_ns)
-
-
 @dataclasses.dataclass(frozen=True)
-class FeedbackSeries:
+class FeedbackSeries(_Series):
     """``/joints/feedback`` as arrays (N rows, log order).
 
     Attributes:
@@ -59,12 +64,8 @@ class FeedbackSeries:
     positions: np.ndarray
     statuswords: np.ndarray
 
-    def __len__(self) -> int:
-        return len(self.log_time_ns)
-
-
 @dataclasses.dataclass(frozen=True)
-class PoseSeries:
+class PoseSeries(_Series):
     """``/pose/feedback`` as arrays (N rows, log order).
 
     Attributes:
@@ -78,10 +79,6 @@ class PoseSeries:
     host_time_s: np.ndarray
     poses: np.ndarray
     residual_mm: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.log_time_ns)
-
 
 @dataclasses.dataclass(frozen=True)
 class RecordedEvent:
