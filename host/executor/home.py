@@ -13,7 +13,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from dockctl.host.devices.state import MachineEvent, MachineState
 from dockctl.host.errors import MotionAborted
-from dockctl.host.executor.session import Session, motion_guard
+from dockctl.host.executor.session import Session
+from dockctl.host.executor.stop_reaction import motion_guard
 from dockctl.host.executor.stream import SCENE_PERIOD_S, record_pose
 from dockctl.host.planning import check_reachable, inverse
 from dockctl.host.recording import EventKind

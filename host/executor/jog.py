@@ -10,7 +10,8 @@ from dockctl.host.devices.state import MachineEvent, MachineState
 from dockctl.host.errors import InputError
 from dockctl.host.executor.motion import measured_pose, run_stream
 from dockctl.host.executor.profiles import pose_line_profile
-from dockctl.host.executor.session import Session, motion_guard
+from dockctl.host.executor.session import Session
+from dockctl.host.executor.stop_reaction import motion_guard
 from dockctl.host.executor.stream import StreamResult
 from dockctl.host.planning import Pose
 from dockctl.protocol.joints import JOINT_NAMES, POSE_FIELDS

@@ -13,7 +13,8 @@ from collections.abc import Callable
 import numpy as np
 from dockctl.host.devices.state import MachineState
 from dockctl.host.errors import MotionAborted
-from dockctl.host.executor.session import Session, motion_guard
+from dockctl.host.executor.session import Session
+from dockctl.host.executor.stop_reaction import motion_guard
 from dockctl.host.executor.stream import Stream, StreamResult
 from dockctl.host.planning import Pose, forward
 

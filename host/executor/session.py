@@ -9,10 +9,7 @@ fault or Ctrl-C.
 from __future__ import annotations
 
 import logging
-import signal
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from datetime import UTC, datetime, timedelta
 
 import can
@@ -27,17 +24,15 @@ from dockctl.host.executor.integrity import BusIntegrity
 from dockctl.host.executor.monitor import FeedbackMonitor, MonitorLimits, Watchdog
 from dockctl.host.executor.reset import DriveReset, reset_drives
 from dockctl.host.executor.safety import Safety
-from dockctl.host.executor.stop_verify import brake_warnings, record_stop, stop_error, verify_stop
+from dockctl.host.executor.stop_reaction import estop_reaction
+from dockctl.host.executor.stop_verify import brake_warnings, stop_error
 from dockctl.host.planning.mechanism import Mechanism
 from dockctl.host.recording import Direction, EventKind, NullRecorder
 from dockctl.host.transport.bus import BusConfig, load_embedded_backend, open_bus
-from dockctl.host.transport.bus_clock import wall_time_s
 from dockctl.host.transport.link import CanLink
 from dockctl.protocol.cia402 import Command, OpMode, State
-from dockctl.protocol.frames import NmtState
 
 logger = logging.getLogger(__name__)
-
 
 
 def monitor_limits(cfg: MachineConfig) -> MonitorLimits:
@@ -229,71 +224,15 @@ class Session:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    # ---- e-stop -----------------------------------------------------------------------------
+    # ---- e-stop (stop_reaction.py) --------------------------------------------------------
     def estop_reaction(self) -> float:
-        """After a trip: wait for every drive's report, then verify what holds each joint.
-
-        Everything is timed on frame timestamps: the latency is from the e-stop frame's send
-        stamp to the last drive's EMCY 0x9000 (or, for a drive whose power stage was off, its
-        PRE-OPERATIONAL heartbeat after the frame). The wait ends when every live drive has
-        reported or when the host has handled frames stamped ``estop_timeout_s`` after the
-        frame (a receive backlog makes no report look missing). Then
-        :func:`~dockctl.host.executor.stop_verify.verify_stop`: the drives report again (NMT
-        start), the joints without ``hold_after_stop`` are disabled once settled, and each
-        joint is judged on its TPDO1 feedback: held by torque, held by brake, still
-        (released), or NOT HELD with its speed. "Stopped" and "holding" are recorded only of
-        what the feedback showed; a lift not held raises the alarm.
-
-        Returns:
-            The latency in s (inf if a drive did not report or the stop was someone else's).
-        """
-        sent = self.safety.estop_sent_s or wall_time_s()
-        missing, earlier, latency = self._wait_estop_reports(sent)
-        self.estop_latency_s = latency
-        released: list[str] = []
-        verdicts: list[HoldVerdict] = []
-        if self.axes.nodes:
-            released, verdicts = verify_stop(self.axes, self.cfg, self.link.clock)
-        self.stop_verdicts = verdicts
-        alarm = record_stop(self.recorder, verdicts, missing, earlier, latency, released,
-                            connected=bool(self.axes.nodes))
-        if alarm:
-            self.alarm(alarm)
-        return latency
+        """After a trip: wait for every drive's report, then verify what holds each joint
+        (:func:`~dockctl.host.executor.stop_reaction.estop_reaction`); the latency in s."""
+        return estop_reaction(self)
 
     def stop_message(self, text: str) -> MotionAborted:
         """``text`` with what held each joint after the stop (the CLI's last line)."""
         return stop_error(text, self.stop_verdicts)
-
-    def _wait_estop_reports(self, sent_s: float) -> tuple[list[str], bool, float]:
-        """(joints that never reported, whether the stop was on an earlier e-stop, latency s)."""
-        drives = self.axes.drives
-        clock = self.link.clock
-        timeout = self.cfg.timeouts.estop_s
-
-        def acked(d) -> bool:
-            if d.estop_ack_s is not None:
-                return True
-            # A drive whose power stage was off sends no EMCY (docs/protocol.md §11): its
-            # PRE-OPERATIONAL heartbeat after the frame is its acknowledgement.
-            return d.state is not State.OPERATION_ENABLED and \
-                d.nmt_state is NmtState.PRE_OPERATIONAL and (d.heartbeat_frame_s or 0.0) > sent_s
-
-        host_deadline = time.monotonic() + timeout + self.cfg.monitors.receive_backlog_limit_s
-        while time.monotonic() < host_deadline:
-            # a drive that is lost (no heartbeat) cannot report: do not wait for it
-            if all(acked(d) or not self.axes.alive(d) for d in drives):
-                break
-            if clock.newest_frame_s > sent_s + timeout:
-                break
-            time.sleep(0.002)  # the receive thread needs the GIL to take the reports in
-        acks = [d.estop_ack_s for d in drives if d.estop_ack_s is not None]
-        missing = [d.joint for d in drives if not acked(d)]
-        # An ack older than our frame answered someone else's e-stop (another dockctl on a
-        # shared bus): the drives had stopped before we sent ours, there is no latency to take.
-        earlier = any(a < sent_s for a in acks)
-        latency = max(acks) - sent_s if acks and not missing and not earlier else float("inf")
-        return missing, earlier, latency
 
     def reset(self) -> list[DriveReset]:
         """Leave E-STOP (docs/protocol.md §11, ``host/executor/reset.py``): one master, each
@@ -311,43 +250,3 @@ class Session:
         self.safety.clear()
         self.machine.reset()
         return result
-
-
-@contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """Turn SIGTERM into KeyboardInterrupt (so it becomes an E-STOP like Ctrl-C)."""
-    def handler(signum, frame):  # noqa: ARG001
-        raise KeyboardInterrupt(f"signal {signum}")
-    try:
-        old = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
-
-
-@contextmanager
-def motion_guard(session: Session, what: str) -> Iterator[None]:
-    """Run a motion; Ctrl-C/SIGTERM or a monitor trip become an E-STOP and MotionAborted.
-
-    Raises:
-        MotionAborted: with the reason of the trip.
-    """
-    try:
-        with sigterm_as_interrupt():
-            yield
-    except KeyboardInterrupt:
-        session.safety.trip(f"operator interrupt during {what}")
-        session.estop_reaction()
-        raise session.stop_message(f"{what} interrupted: E-STOP") from None
-    except (MotionAborted, BusError) as err:
-        session.safety.trip(str(err))
-        session.estop_reaction()
-        reason = session.safety.tripped.reason if session.safety.tripped else str(err)
-        raise session.stop_message(f"{what} aborted: {reason}") from err
-    if session.safety.tripped is not None:
-        session.estop_reaction()
-        raise session.stop_message(f"{what} aborted: {session.safety.tripped.reason}")
