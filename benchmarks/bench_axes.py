@@ -123,12 +123,9 @@ class Master:
         self._rx.join(2.0)
 
 
-def stream(
-    master: Master, rate_hz: int, duration_s: float, lookahead_s: float = DEFAULT_LOOKAHEAD_S
-) -> dict:
-    """Configure (as the host does: the joint's scaling, then the stream period), enable,
-    stream and evaluate one run."""
-    period_us = round(1e6 / rate_hz)
+def _configure_and_enable(master: Master, period_us: int) -> None:
+    """Each joint's scaling and the stream period by SDO (as the host does), NMT start, then
+    every drive enabled in interpolated position mode."""
     ip = master.period
     master.send_message(NmtCommand(NmtCommandSpecifier.ENTER_PRE_OPERATIONAL, 0))
     time.sleep(0.05)
@@ -156,6 +153,14 @@ def stream(
         master.send_message(ControlPdo(node, 0x80, OpMode.INTERPOLATED_POSITION))
         for word in (0x00, 0x06, 0x07, 0x0F):
             master.send_message(ControlPdo(node, word, OpMode.INTERPOLATED_POSITION))
+
+
+def stream(master: Master, rate_hz: int, duration_s: float,
+           lookahead_s: float = DEFAULT_LOOKAHEAD_S) -> dict:
+    """Configure (as the host does: the joint's scaling, then the stream period), enable,
+    stream and evaluate one run."""
+    period_us = round(1e6 / rate_hz)
+    _configure_and_enable(master, period_us)
     time.sleep(0.1)
     start = {n: master.feedback[n][-1][2] for n in NODES}
     for n in NODES:

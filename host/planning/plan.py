@@ -156,23 +156,13 @@ def _settle_all(lazy: LazyVerifier, rule: str | int, names: Sequence[str],
             return chosen, extremes
 
 
-def plan(
-    start_pose: Pose,
-    goal_pose: Pose,
-    mechanism: Mechanism,
-    algorithm: str = "lcssa",
-    population: int = DEFAULT_POPULATION,
-    iterations: int = DEFAULT_ITERATIONS,
-    seed: int = 0,
-    options: PlannerOptions | None = None,
-    weights: Sequence[float] = DEFAULT_WEIGHTS,
-    seeding: bool = True,
-    progress: ProgressFn | None = None,
-    archive_size: int = DEFAULT_ARCHIVE_SIZE,
-    select: str = "average",
-    verify_extremes: bool = False,
-    margins: Margins | None = None,
-) -> PlanResult:
+def plan(start_pose: Pose, goal_pose: Pose, mechanism: Mechanism, algorithm: str = "lcssa",
+         population: int = DEFAULT_POPULATION, iterations: int = DEFAULT_ITERATIONS,
+         seed: int = 0, options: PlannerOptions | None = None,
+         weights: Sequence[float] = DEFAULT_WEIGHTS, seeding: bool = True,
+         progress: ProgressFn | None = None, archive_size: int = DEFAULT_ARCHIVE_SIZE,
+         select: str = "average", verify_extremes: bool = False,
+         margins: Margins | None = None) -> PlanResult:
     """Plan a docking move.
 
     Args:
@@ -211,11 +201,42 @@ def plan(
                             f"of {population}; raise --iterations or --population")
     lazy = LazyVerifier(evaluator, result.X, result.F)
     names = ("fastest", "smoothest", "easiest") if verify_extremes else ("fastest",)
+    c = _choose(lazy, rule, names, weights, margins, result.X, result.F)
+    return PlanResult(
+        start_pose=start_pose, goal_pose=goal_pose, mechanism=mechanism,
+        algorithm=result.algorithm, seed=seed, population=population, iterations=iterations,
+        options=evaluator.options, weights=weights, start_joints=evaluator.start_joints.copy(),
+        goal_joints=evaluator.goal_joints.copy(), selected=c.selected, selected_index=c.index,
+        min_time=lazy.points[c.fastest], pareto_X=c.X, pareto_F=c.F, bound=bound,
+        n_eval=result.n_eval + seed_evals, optimise_wall_s=result.wall_s, seeding=seeding,
+        select=select, archive_size=archive_size, min_time_index=c.fastest,
+        verified=dict(lazy.points), extremes=c.extremes, margins=c.margins,
+        margins_source_index=c.source,
+    )
+
+
+@dataclass(frozen=True)
+class _Choice:
+    """The selected point and the archive it is a row of (with a paced point appended)."""
+
+    index: int
+    selected: VerifiedPoint
+    extremes: dict[str, int]
+    fastest: int
+    X: np.ndarray
+    F: np.ndarray
+    source: int  # the row a paced point was timed from (-1: not paced)
+    margins: Margins | None
+
+
+def _choose(lazy: LazyVerifier, rule: str | int, names: tuple[str, ...], weights: tuple[float, ...],
+            margins: Margins | None, X: np.ndarray, F: np.ndarray) -> _Choice:
+    """Verify until the rule's choice and the named extremes are stable; for ``margins``,
+    time the fastest verified shape to the margins and append it as the archive's last row."""
     paced = rule == "margins"
     (index, selected), extremes = _settle_all(lazy, "fastest" if paced else rule, names,
                                               weights)
-    fastest = extremes["fastest"]
-    X, F, source = result.X, result.F, -1
+    source = -1
     if paced:
         margins = margins or Margins()
         source, selected = margins_point(lazy, margins)
@@ -224,17 +245,7 @@ def plan(
         lazy.points[index] = selected
     else:
         margins = None
-    return PlanResult(
-        start_pose=start_pose, goal_pose=goal_pose, mechanism=mechanism,
-        algorithm=result.algorithm, seed=seed, population=population, iterations=iterations,
-        options=evaluator.options, weights=weights, start_joints=evaluator.start_joints.copy(),
-        goal_joints=evaluator.goal_joints.copy(), selected=selected, selected_index=index,
-        min_time=lazy.points[fastest], pareto_X=X, pareto_F=F, bound=bound,
-        n_eval=result.n_eval + seed_evals, optimise_wall_s=result.wall_s, seeding=seeding,
-        select=select, archive_size=archive_size, min_time_index=fastest,
-        verified=dict(lazy.points), extremes=extremes, margins=margins,
-        margins_source_index=source,
-    )
+    return _Choice(index, selected, extremes, extremes["fastest"], X, F, source, margins)
 
 
 def _seeds(evaluator: Evaluator, bound, population: int, seed: int,
