@@ -2,8 +2,9 @@
 
 Per drive: NMT slave, heartbeat producer (0x1017) and consumer (0x1016), SDO server
 (python-canopen ``SdoServer`` on the drive's ``ObjectStore``), EMCY producer and PDOs compiled
-from the mapping objects at every NMT Start (docs/protocol.md §3, §5). The CiA 402 side
-(state machine reactions, modes, monitors) is ``dockctl.virtual_axes.application``. Units: drive
+from the mapping objects at every NMT Start (docs/protocol.md §3, §5). The SDO hooks and object
+writes are ``object_writes``; the CiA 402 side is ``application`` (state machine reactions),
+``modes`` and ``fault_reactions`` (faults, stop ramps, monitors). Units: drive
 counts (protocol.scaling), counts/s, counts/s²; time in drive ticks.
 
 The drive is driven by ``DriveLoop``: ``routes()`` tells which COB-IDs it listens to,
@@ -15,45 +16,31 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 
-from canopen.objectdictionary.datatypes import NUMBER_TYPES
-from canopen.sdo import SdoAbortedError
 from canopen.sdo.server import SdoServer
 
 from dockctl.protocol import objects as od
 from dockctl.protocol.cia402 import OpMode, State
 from dockctl.protocol.emcy import EmcyCode
 from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
-from dockctl.protocol.timing import SUPPORTED_PERIODS_US
 from dockctl.virtual_axes.application import Cia402Application
 from dockctl.virtual_axes.cia402 import StateMachine
 from dockctl.virtual_axes.config import AxisConfig
-from dockctl.virtual_axes.drive_objects import (
-    SCALING_KEYS,
-    SUPPORTED_QUICK_STOP_OPTIONS,
-    DriveObjects,
-    InjectedCrash,
-)
+from dockctl.virtual_axes.drive_objects import DriveObjects, InjectedCrash
 from dockctl.virtual_axes.interpolation import InterpolationBuffer
 from dockctl.virtual_axes.nmt import COMMAND_TO_STATE, HeartbeatConsumer, HeartbeatProducer
 from dockctl.virtual_axes.objects import (
-    ABORT_CANNOT_MAP,
-    ABORT_INVALID_VALUE,
     CompiledPdo,
     ObjectStore,
     int_value,
     load_object_dictionary,
-    mappable,
 )
+from dockctl.virtual_axes.object_writes import ObjectWrites
 from dockctl.virtual_axes.physics import AxisPhysics
-from dockctl.virtual_axes.process_data import (
-    _LIVE_KEYS,
-    ProcessData,
-)
+from dockctl.virtual_axes.process_data import ProcessData
 from dockctl.virtual_axes.ramp import brake
 
 logger = logging.getLogger(__name__)
 
-_NUMERIC = frozenset(NUMBER_TYPES)
 #: the motor is energised and follows the demand (StateMachine.power_enabled, as a tuple for
 #: the tick: identity comparisons, no enum hashing)
 _POWERED = (State.OPERATION_ENABLED, State.QUICK_STOP_ACTIVE, State.FAULT_REACTION_ACTIVE)
@@ -65,7 +52,7 @@ _ABORT_COMMANDS = {
 }
 
 
-class Drive(ProcessData, DriveObjects, Cia402Application):
+class Drive(ObjectWrites, ProcessData, DriveObjects, Cia402Application):
     """A simulated KYCT axis drive.
 
     Args:
@@ -111,88 +98,6 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
         #: received frames dropped for a wrong length (CiA 301 leaves them unprocessed)
         self.malformed_frames = 0
         self._power_up()
-
-    # ================================================================= SDO server hooks
-    # SdoServer calls node.get_data / node.set_data and network.send_message.
-    def send_message(self, can_id: int, data: bytes, remote: bool = False) -> None:
-        self._send(can_id, bytes(data))
-
-    def _find(self, index: int, subindex: int):
-        var = self.store.vars.get((index, subindex))
-        if var is None:
-            if any(k[0] == index for k in self.store.vars):
-                raise SdoAbortedError(0x06090011)  # sub-index does not exist
-            raise SdoAbortedError(0x06020000)  # object does not exist
-        return var
-
-    def get_data(self, index: int, subindex: int, check_readable: bool = False) -> bytes:
-        var = self._find(index, subindex)
-        if check_readable and not var.readable:
-            raise SdoAbortedError(0x06010001)
-        if (index, subindex) in _LIVE_KEYS:
-            self._refresh_live()
-        return var.encode_raw(self.values[(index, subindex)])
-
-    def set_data(
-        self, index: int, subindex: int, data: bytes, check_writable: bool = False
-    ) -> None:
-        var = self._find(index, subindex)
-        if check_writable and not var.writable:
-            raise SdoAbortedError(0x06010002)
-        if var.data_type in _NUMERIC and 8 * len(data) != len(var):
-            raise SdoAbortedError(0x06070010)  # length does not match
-        self.write_object(index, subindex, var.decode_raw(data))
-
-    # ================================================================= object writes
-    def write_object(self, index: int, subindex: int, value) -> None:
-        """Write one object as an SDO download would (hooks run, checks apply).
-
-        Raises:
-            SdoAbortedError: the value is refused (an unmappable object in a mapping, an
-                unknown fault-injection sub-index).
-        """
-        key = (index, subindex)
-        is_map = (
-            od.RPDO_MAP_BASE <= index < od.RPDO_MAP_BASE + od.PDO_COUNT
-            or od.TPDO_MAP_BASE <= index < od.TPDO_MAP_BASE + od.PDO_COUNT
-        )
-        if is_map and subindex and not mappable(self.store, int(value)):
-            raise SdoAbortedError(ABORT_CANNOT_MAP)
-        if index == od.MODES_OF_OPERATION:
-            if not self._on_mode(int(value)):
-                raise SdoAbortedError(ABORT_INVALID_VALUE)  # a mode this drive does not have
-            self.values[key] = value
-            return
-        if index == od.QUICK_STOP_OPTION_CODE and int(value) not in SUPPORTED_QUICK_STOP_OPTIONS:
-            raise SdoAbortedError(ABORT_INVALID_VALUE)  # docs/protocol.md §4: 2 or 6
-        if index == od.INTERPOLATION_TIME_PERIOD and subindex:
-            self._check_period(subindex, int(value))
-        if key == (od.ESTOP_LATCH, od.ESTOP_LATCH_CAUSE):
-            if int(value) != 0:
-                raise SdoAbortedError(ABORT_INVALID_VALUE)  # only cleared (§11), never set
-            self._clear_estop_latch()
-            return
-        previous = self.values.get(key)
-        self.values[key] = value
-        if key in SCALING_KEYS:
-            self._on_scaling(key, int(value), previous)
-        elif index == od.CONTROLWORD:
-            self._on_controlword(int(value))
-        elif index == od.PRODUCER_HEARTBEAT_TIME:
-            self.heartbeat.configure(int(value), self.drive_ticks)
-        elif index == od.CONSUMER_HEARTBEAT_TIME and subindex == 1:
-            self.consumer.configure(int(value))
-            self.routes_changed = True
-        elif index == od.COB_ID_SYNC:
-            self.routes_changed = True
-        elif index == od.FAULT_INJECTION:
-            self._on_fault_injection(subindex, value)
-        elif index == od.INTERPOLATION_DATA_CONFIGURATION and subindex == od.IP_BUFFER_CLEAR:
-            if int(value) == 0:
-                self.ip.clear()
-        elif index in (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_DATA_CONFIGURATION):
-            self._configure_ip()
-        # PDO parameters take effect at the next NMT Start (docs/protocol.md §5)
 
     # ================================================================= power-up and resets
     def _power_up(self) -> None:
@@ -243,27 +148,6 @@ class Drive(ProcessData, DriveObjects, Cia402Application):
     def power_cycle(self) -> None:
         """Fault API: node reset / power loss (un-homes the axis; the mechanics stay put)."""
         self._power_up()
-
-    def _check_period(self, subindex: int, value: int) -> None:
-        """A write of 0x60C2:01 or :02 is refused when the period it gives (with the other
-        sub-index as it is) is not one this drive supports (docs/protocol.md §4)."""
-        v = self.values
-        units = int_value(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS))
-        index = int_value(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX))
-        if subindex == od.INTERPOLATION_TIME_UNITS:
-            units = value
-        else:
-            index = value
-        if not -6 <= index <= -1 or round(units * 10 ** (index + 6)) not in SUPPORTED_PERIODS_US:
-            raise SdoAbortedError(ABORT_INVALID_VALUE)
-
-    def _configure_ip(self) -> None:
-        v = self.values
-        units = int_value(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_UNITS), 4)
-        index = int_value(v, (od.INTERPOLATION_TIME_PERIOD, od.INTERPOLATION_TIME_INDEX), -3)
-        period_us = round(units * 10 ** (index + 6))
-        size = int_value(v, (od.INTERPOLATION_DATA_CONFIGURATION, od.IP_BUFFER_ACTUAL_SIZE), 512)
-        self.ip.configure(max(self.tick_us, period_us), max(1, size))
 
     # ================================================================= routes
     def routes(self) -> dict[int, Callable[[int, bytes, float], None]]:
