@@ -27,7 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dockctl.host.study.config import load_study, parse_seeds, with_overrides  # noqa: E402
+from dockctl.host.study.study_file import load_study, parse_seeds, with_overrides  # noqa: E402
 from dockctl.host.study.results import RESULTS_FILE, read_rows  # noqa: E402
 from dockctl.host.study.runner import run_study  # noqa: E402
 from dockctl.host.study.task import plan_cell, summarise  # noqa: E402

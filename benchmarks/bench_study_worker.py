@@ -33,7 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dockctl.host.study.config import load_study, parse_seeds, with_overrides  # noqa: E402
+from dockctl.host.study.study_file import load_study, parse_seeds, with_overrides  # noqa: E402
 
 TRIM = {"MALLOC_TRIM_THRESHOLD_": "65536"}
 

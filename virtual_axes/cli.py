@@ -21,7 +21,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from dockctl.virtual_axes.config import find_default_config
+from dockctl.virtual_axes.drive_config import find_default_config
 from dockctl.virtual_axes.drive_set import LOCAL_UDP_GROUP, DriveSet
 from dockctl.virtual_axes.errors import VirtualAxesError
 from dockctl.virtual_axes.runtime import LoopStats

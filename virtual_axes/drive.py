@@ -24,7 +24,7 @@ from dockctl.protocol.emcy import EmcyCode
 from dockctl.protocol.frames import NmtCommandSpecifier, NmtState
 from dockctl.virtual_axes.application import Cia402Application
 from dockctl.virtual_axes.cia402 import StateMachine
-from dockctl.virtual_axes.config import AxisConfig
+from dockctl.virtual_axes.drive_config import AxisConfig
 from dockctl.virtual_axes.drive_objects import DriveObjects, InjectedCrash
 from dockctl.virtual_axes.interpolation import InterpolationBuffer
 from dockctl.virtual_axes.nmt import COMMAND_TO_STATE, HeartbeatConsumer, HeartbeatProducer

@@ -14,7 +14,7 @@ from dockctl.protocol.cia402 import QuickStopOption
 from dockctl.protocol.errors import ScalingError
 from dockctl.protocol.joints import IDENTITY
 from dockctl.protocol.scaling import AxisScaling
-from dockctl.virtual_axes.config import AxisKind
+from dockctl.virtual_axes.drive_config import AxisKind
 from dockctl.virtual_axes.objects import (
     ABORT_INVALID_VALUE,
     ABORT_VALUE_TOO_LOW,

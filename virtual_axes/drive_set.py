@@ -18,7 +18,7 @@ from typing import Any, Self
 import can
 
 from dockctl.protocol import objects as od
-from dockctl.virtual_axes.config import DriveSetConfig, load_config
+from dockctl.virtual_axes.drive_config import DriveSetConfig, load_config
 from dockctl.virtual_axes.drive import Drive
 from dockctl.virtual_axes.errors import ConfigError
 from dockctl.virtual_axes.runtime import DriveLoop, LoopStats

@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 
 from dockctl.virtual_axes.brake import HoldingBrake
-from dockctl.virtual_axes.config import AxisConfig, AxisKind, EncoderLocation
+from dockctl.virtual_axes.drive_config import AxisConfig, AxisKind, EncoderLocation
 
 
 class AxisPhysics:

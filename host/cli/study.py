@@ -59,7 +59,7 @@ def _check_out(out: Path) -> None:
 
 def run_study_command(args: argparse.Namespace) -> int:
     """Validate, run the missing cells, write the report, print a one-line summary."""
-    from dockctl.host.study.config import (
+    from dockctl.host.study.study_file import (
         MAX_ITERATIONS,
         MAX_POPULATION,
         load_study,

@@ -16,7 +16,7 @@ import numpy as np
 from dockctl.host.configuration.files import find_config
 from dockctl.host.configuration.yaml_files import Section, load_yaml_mapping
 from dockctl.host.errors import ConfigError, InputError
-from dockctl.host.planning.frames import Frame, pose_from_frame
+from dockctl.host.planning.paper_frame import Frame, pose_from_frame
 from dockctl.host.planning.pose import POSE_FIELDS, Pose, renamed_pose_message
 from dockctl.protocol.joints import JOINT_NAMES, JOINT_UNITS, JOINTS  # noqa: F401 (re-exported)
 from dockctl.protocol.joints import renamed_pose_key

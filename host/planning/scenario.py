@@ -24,7 +24,7 @@ from pathlib import Path
 from dockctl.host.configuration.files import find_config
 from dockctl.host.configuration.yaml_files import Section, load_yaml_mapping
 from dockctl.host.errors import ConfigError, InputError
-from dockctl.host.planning.frames import Frame, pose_from_frame
+from dockctl.host.planning.paper_frame import Frame, pose_from_frame
 from dockctl.host.planning.pose import Pose
 
 

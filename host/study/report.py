@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from dockctl.host.study import paper_numbers as paper
 from dockctl.host.study.cell import Cell
-from dockctl.host.study.config import Study
+from dockctl.host.study.study_file import Study
 from dockctl.host.study.report_docks import is_dock_row, table5_section
 from dockctl.host.study.results import RESULTS_FILE, read_rows
 

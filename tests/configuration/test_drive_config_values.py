@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from dockctl.host.errors import InputError
-from dockctl.host.planning.frames import Frame, pose_from_frame
-from dockctl.virtual_axes.config import load_config
+from dockctl.host.planning.paper_frame import Frame, pose_from_frame
+from dockctl.virtual_axes.drive_config import load_config
 from dockctl.virtual_axes.errors import ConfigError
 
 DOCKCTL = str(Path(sys.executable).with_name("dockctl"))

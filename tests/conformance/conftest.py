@@ -9,7 +9,7 @@ import pytest
 from canopen.profiles.p402 import BaseNode402
 from spec_wire import Wire, make_node
 
-from dockctl.virtual_axes.config import config_from_dict
+from dockctl.virtual_axes.drive_config import config_from_dict
 from dockctl.virtual_axes.drive_set import DriveSet
 
 #: J1 starts 3 mm above its home switch edge (0 mm, positive switch): homing stays short.

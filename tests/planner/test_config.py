@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dockctl.host.planning.frames import Frame, ours_to_paper
+from dockctl.host.planning.paper_frame import Frame, ours_to_paper
 from dockctl.host.errors import ConfigError
 from dockctl.host.planning import Axis, load_mechanism, load_scenario
 

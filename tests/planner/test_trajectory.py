@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dockctl.host.planning.frames import paper_to_ours
+from dockctl.host.planning.paper_frame import paper_to_ours
 from dockctl.host.errors import InputError
 from dockctl.host.planning import Evaluator, Layout, PlannerOptions, decode, scale_time
 from dockctl.host.planning.trajectory import control_points

@@ -14,7 +14,7 @@ import pytest
 from study_helpers import ROOT, SCENARIOS
 
 from dockctl.host.errors import ConfigError, InputError
-from dockctl.host.study.config import load_study
+from dockctl.host.study.study_file import load_study
 from dockctl.host.study.results import RESULTS_FILE, read_rows
 from dockctl.host.study.runner import run_study
 

@@ -8,7 +8,7 @@ import pytest
 from study_helpers import SCENARIOS, write_study
 
 from dockctl.host.cli import main
-from dockctl.host.study.config import load_study, parse_seeds, with_overrides
+from dockctl.host.study.study_file import load_study, parse_seeds, with_overrides
 
 CASES = {
     "unknown key": {"algoritms": "[lcssa]"},

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from study_helpers import write_study
 
-from dockctl.host.study.config import load_study
+from dockctl.host.study.study_file import load_study
 from dockctl.host.study.report import write_report
 from dockctl.host.study.results import RESULTS_FILE, read_rows
 from dockctl.host.study.runner import run_study

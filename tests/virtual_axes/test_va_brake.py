@@ -14,7 +14,7 @@ from dockctl.protocol.cia402 import SW_BRAKE_ENGAGED, OpMode, State, state_from_
 from dockctl.protocol.frames import NmtCommandSpecifier
 from dockctl.protocol.pdo import FeedbackPdo
 from dockctl.virtual_axes.brake import HoldingBrake
-from dockctl.virtual_axes.config import config_from_dict, load_config
+from dockctl.virtual_axes.drive_config import config_from_dict, load_config
 from dockctl.virtual_axes.errors import ConfigError
 
 SHIPPED = Path(__file__).resolve().parents[2] / "configs" / "virtual-drives.yaml"

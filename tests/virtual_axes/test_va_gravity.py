@@ -11,7 +11,7 @@ from va_rig import Rig
 from dockctl.protocol import objects as od
 from dockctl.protocol.cia402 import OpMode, State, state_from_statusword
 from dockctl.protocol.frames import NmtCommandSpecifier
-from dockctl.virtual_axes.config import config_from_dict, load_config
+from dockctl.virtual_axes.drive_config import config_from_dict, load_config
 from dockctl.virtual_axes.errors import ConfigError
 
 SHIPPED = Path(__file__).resolve().parents[2] / "configs" / "virtual-drives.yaml"

@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 from dockctl.protocol.joints import joint
-from dockctl.virtual_axes.config import config_from_dict
+from dockctl.virtual_axes.drive_config import config_from_dict
 from dockctl.virtual_axes.physics import AxisPhysics
 
 TICK_S = 0.001

@@ -12,7 +12,7 @@ from dockctl.protocol.cia402 import OpMode
 from dockctl.protocol.frames import NmtCommand, NmtCommandSpecifier
 from dockctl.protocol.pdo import ControlPdo
 from dockctl.protocol.sdo import SdoRequest, SdoRequestKind, SdoResponse, SdoResponseKind
-from dockctl.virtual_axes.config import config_from_dict
+from dockctl.virtual_axes.drive_config import config_from_dict
 from dockctl.virtual_axes.drive_set import DriveSet
 
 FORMATS = {1: "<B", 2: "<H", 4: "<I"}

@@ -12,7 +12,7 @@ from hypothesis.extra.numpy import arrays
 
 from dockctl.host.errors import ReachError
 from dockctl.host.planning import load_mechanism, load_scenario
-from dockctl.host.planning.frames import Frame, ours_to_paper, paper_to_ours
+from dockctl.host.planning.paper_frame import Frame, ours_to_paper, paper_to_ours
 from dockctl.host.planning.kinematics import (
     check_move_reachable,
     inverse,
