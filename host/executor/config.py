@@ -28,6 +28,20 @@ MACHINE_CONFIG = "machine.yaml"  # found by find_config: option, ./configs/, pac
 VIRTUAL_DRIVES_CONFIG = "virtual-drives.yaml"
 
 
+#: The largest value of each number of the ``fitting`` section (each must be above 0).
+_FITTING_MAXIMA = {
+    "insertion_speed_mm_s": 20.0,
+    "residual_tolerance_mm": 10.0,
+    "encoder_tolerance_mm": 50.0,
+    "encoder_tolerance_deg": 5.0,
+    "align_tolerance_mm": 5.0,
+    "align_tolerance_deg": 1.0,
+    "align_max_correction_mm": 50.0,
+    "align_max_correction_deg": 5.0,
+    "measure_timeout_s": 3600.0,
+}
+
+
 @dataclass(frozen=True)
 class FittingSettings:
     """How ``dock --goal-from`` and ``align`` use a measurement (docs/fitting.md).
@@ -60,26 +74,10 @@ class FittingSettings:
         """The ``fitting`` section (a key left out keeps its default)."""
         d = cls()
         out = cls(
-            insertion_speed_mm_s=f.float("insertion_speed_mm_s", d.insertion_speed_mm_s,
-                                         above=0.0, maxval=20.0),
-            residual_tolerance_mm=f.float("residual_tolerance_mm", d.residual_tolerance_mm,
-                                          above=0.0, maxval=10.0),
-            encoder_tolerance_mm=f.float("encoder_tolerance_mm", d.encoder_tolerance_mm,
-                                         above=0.0, maxval=50.0),
-            encoder_tolerance_deg=f.float("encoder_tolerance_deg", d.encoder_tolerance_deg,
-                                          above=0.0, maxval=5.0),
-            align_tolerance_mm=f.float("align_tolerance_mm", d.align_tolerance_mm,
-                                       above=0.0, maxval=5.0),
-            align_tolerance_deg=f.float("align_tolerance_deg", d.align_tolerance_deg,
-                                        above=0.0, maxval=1.0),
+            **{key: f.float(key, getattr(d, key), above=0.0, maxval=maximum)
+               for key, maximum in _FITTING_MAXIMA.items()},
             align_max_iterations=f.int("align_max_iterations", d.align_max_iterations,
                                        minval=1),
-            align_max_correction_mm=f.float("align_max_correction_mm",
-                                            d.align_max_correction_mm, above=0.0, maxval=50.0),
-            align_max_correction_deg=f.float("align_max_correction_deg",
-                                             d.align_max_correction_deg, above=0.0, maxval=5.0),
-            measure_timeout_s=f.float("measure_timeout_s", d.measure_timeout_s,
-                                      above=0.0, maxval=3600.0),
         )
         if out.align_max_iterations > 100:
             raise f.error("align_max_iterations", f"{out.align_max_iterations} is above the "
