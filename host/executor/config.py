@@ -22,6 +22,7 @@ from dockctl.host.executor.sections import (
     TimeoutsSection,
     TolerancesSection,
 )
+from dockctl.host.fitting import defaults
 
 MACHINE_CONFIG = "machine.yaml"  # found by find_config: option, ./configs/, packaged
 #: Virtual drive configuration the embedded backend starts with (segment rigid, un-homed).
@@ -59,14 +60,14 @@ class FittingSettings:
     """
 
     insertion_speed_mm_s: float = 1.0
-    residual_tolerance_mm: float = 0.2
-    encoder_tolerance_mm: float = 0.5
-    encoder_tolerance_deg: float = 0.05
-    align_tolerance_mm: float = 0.02
-    align_tolerance_deg: float = 0.01
-    align_max_iterations: int = 3
-    align_max_correction_mm: float = 2.0
-    align_max_correction_deg: float = 0.2
+    residual_tolerance_mm: float = defaults.RESIDUAL_TOLERANCE_MM
+    encoder_tolerance_mm: float = defaults.ENCODER_TOLERANCE_MM
+    encoder_tolerance_deg: float = defaults.ENCODER_TOLERANCE_DEG
+    align_tolerance_mm: float = defaults.ALIGN_TOLERANCE_MM
+    align_tolerance_deg: float = defaults.ALIGN_TOLERANCE_DEG
+    align_max_iterations: int = defaults.ALIGN_MAX_ITERATIONS
+    align_max_correction_mm: float = defaults.ALIGN_MAX_CORRECTION_MM
+    align_max_correction_deg: float = defaults.ALIGN_MAX_CORRECTION_DEG
     measure_timeout_s: float = 120.0
 
     @classmethod

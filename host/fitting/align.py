@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 from dockctl.host.errors import InputError
+from dockctl.host.fitting import defaults
 from dockctl.host.fitting.errors import AlignmentFault
 from dockctl.host.fitting.fit import FitOptions, fit_measurement
 from dockctl.host.fitting.measurement import Measurement, load_measurement
@@ -100,12 +101,12 @@ class AlignSettings:
         fit: options of every fit.
     """
 
-    tolerance_mm: float = 0.02
-    tolerance_deg: float = 0.01
+    tolerance_mm: float = defaults.ALIGN_TOLERANCE_MM
+    tolerance_deg: float = defaults.ALIGN_TOLERANCE_DEG
     stop_fraction: float = 0.5
-    max_iterations: int = 3
-    max_correction_mm: float = 2.0
-    max_correction_deg: float = 0.2
+    max_iterations: int = defaults.ALIGN_MAX_ITERATIONS
+    max_correction_mm: float = defaults.ALIGN_MAX_CORRECTION_MM
+    max_correction_deg: float = defaults.ALIGN_MAX_CORRECTION_DEG
     target: AlignTarget = AlignTarget.STANDOFF
     fuse: bool = True
     fit: FitOptions = FitOptions(trials=0)

@@ -14,6 +14,7 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
+from dockctl.host.fitting import defaults
 from dockctl.host.fitting.diagnose import GroupData, diagnose
 from dockctl.host.fitting.errors import FitError
 from dockctl.host.fitting.measurement import Measurement, Point
@@ -43,9 +44,9 @@ class FitOptions:
             the goal by more than this is flagged (configs/machine.yaml ``final_pose_*``).
     """
 
-    residual_tolerance_mm: float = 0.2
-    encoder_tolerance_mm: float = 0.5
-    encoder_tolerance_deg: float = 0.05
+    residual_tolerance_mm: float = defaults.RESIDUAL_TOLERANCE_MM
+    encoder_tolerance_mm: float = defaults.ENCODER_TOLERANCE_MM
+    encoder_tolerance_deg: float = defaults.ENCODER_TOLERANCE_DEG
     trials: int = 200
     seed: int | None = None
     docking_tolerance_mm: float = 0.05
