@@ -22,10 +22,25 @@ from dockctl.host.executor.sections import (
     TimeoutsSection,
     TolerancesSection,
 )
+from dockctl.host.fitting import defaults
 
 MACHINE_CONFIG = "machine.yaml"  # found by find_config: option, ./configs/, packaged
 #: Virtual drive configuration the embedded backend starts with (segment rigid, un-homed).
 VIRTUAL_DRIVES_CONFIG = "virtual-drives.yaml"
+
+
+#: The largest value of each number of the ``fitting`` section (each must be above 0).
+_FITTING_MAXIMA = {
+    "insertion_speed_mm_s": 20.0,
+    "residual_tolerance_mm": 10.0,
+    "encoder_tolerance_mm": 50.0,
+    "encoder_tolerance_deg": 5.0,
+    "align_tolerance_mm": 5.0,
+    "align_tolerance_deg": 1.0,
+    "align_max_correction_mm": 50.0,
+    "align_max_correction_deg": 5.0,
+    "measure_timeout_s": 3600.0,
+}
 
 
 @dataclass(frozen=True)
@@ -45,14 +60,14 @@ class FittingSettings:
     """
 
     insertion_speed_mm_s: float = 1.0
-    residual_tolerance_mm: float = 0.2
-    encoder_tolerance_mm: float = 0.5
-    encoder_tolerance_deg: float = 0.05
-    align_tolerance_mm: float = 0.02
-    align_tolerance_deg: float = 0.01
-    align_max_iterations: int = 3
-    align_max_correction_mm: float = 2.0
-    align_max_correction_deg: float = 0.2
+    residual_tolerance_mm: float = defaults.RESIDUAL_TOLERANCE_MM
+    encoder_tolerance_mm: float = defaults.ENCODER_TOLERANCE_MM
+    encoder_tolerance_deg: float = defaults.ENCODER_TOLERANCE_DEG
+    align_tolerance_mm: float = defaults.ALIGN_TOLERANCE_MM
+    align_tolerance_deg: float = defaults.ALIGN_TOLERANCE_DEG
+    align_max_iterations: int = defaults.ALIGN_MAX_ITERATIONS
+    align_max_correction_mm: float = defaults.ALIGN_MAX_CORRECTION_MM
+    align_max_correction_deg: float = defaults.ALIGN_MAX_CORRECTION_DEG
     measure_timeout_s: float = 120.0
 
     @classmethod
@@ -60,26 +75,10 @@ class FittingSettings:
         """The ``fitting`` section (a key left out keeps its default)."""
         d = cls()
         out = cls(
-            insertion_speed_mm_s=f.float("insertion_speed_mm_s", d.insertion_speed_mm_s,
-                                         above=0.0, maxval=20.0),
-            residual_tolerance_mm=f.float("residual_tolerance_mm", d.residual_tolerance_mm,
-                                          above=0.0, maxval=10.0),
-            encoder_tolerance_mm=f.float("encoder_tolerance_mm", d.encoder_tolerance_mm,
-                                         above=0.0, maxval=50.0),
-            encoder_tolerance_deg=f.float("encoder_tolerance_deg", d.encoder_tolerance_deg,
-                                          above=0.0, maxval=5.0),
-            align_tolerance_mm=f.float("align_tolerance_mm", d.align_tolerance_mm,
-                                       above=0.0, maxval=5.0),
-            align_tolerance_deg=f.float("align_tolerance_deg", d.align_tolerance_deg,
-                                        above=0.0, maxval=1.0),
+            **{key: f.float(key, getattr(d, key), above=0.0, maxval=maximum)
+               for key, maximum in _FITTING_MAXIMA.items()},
             align_max_iterations=f.int("align_max_iterations", d.align_max_iterations,
                                        minval=1),
-            align_max_correction_mm=f.float("align_max_correction_mm",
-                                            d.align_max_correction_mm, above=0.0, maxval=50.0),
-            align_max_correction_deg=f.float("align_max_correction_deg",
-                                             d.align_max_correction_deg, above=0.0, maxval=5.0),
-            measure_timeout_s=f.float("measure_timeout_s", d.measure_timeout_s,
-                                      above=0.0, maxval=3600.0),
         )
         if out.align_max_iterations > 100:
             raise f.error("align_max_iterations", f"{out.align_max_iterations} is above the "
