@@ -282,13 +282,15 @@ class Watchdog:
         self.limits = limits
         self.safety = safety
         self._silent_since: tuple[float, int] | None = None  # (wall s, frames handled then)
+        self._lock = threading.Lock()  # the motion thread and the guard's thread both check
 
     def check(self, streaming: bool = False, now_s: float | None = None) -> None:
         """Trip on the first problem found (no-op once tripped)."""
         if self.safety.tripped is not None:
             return
         now_s = wall_time_s() if now_s is None else now_s
-        reason = self.problem(streaming, now_s)
+        with self._lock:
+            reason = self.problem(streaming, now_s)
         if reason is not None:
             self.safety.trip(*reason)
 

@@ -9,6 +9,7 @@ into that E-STOP and one :class:`~dockctl.host.errors.MotionAborted`.
 from __future__ import annotations
 
 import signal
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -105,15 +106,41 @@ def sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, old)
 
 
+#: how often the guard's own thread runs the watchdog (heartbeats, silence, backlog)
+GUARD_PERIOD_S = 0.02
+
+
+@contextmanager
+def _watching(session: Session) -> Iterator[None]:
+    """The watchdog's heartbeat, silence and backlog checks on a thread of their own for the
+    whole motion: the motion thread also runs them in its loops, but not while it blocks in
+    an SDO transfer or a wait for a drive's report (up to the SDO timeout), where a drive
+    that went silent would otherwise be found only when that call gives up."""
+    done = threading.Event()
+
+    def run() -> None:
+        while not done.wait(GUARD_PERIOD_S):
+            session.watchdog.check()
+
+    t = threading.Thread(target=run, name="motion-guard-watchdog", daemon=True)
+    t.start()
+    try:
+        yield
+    finally:
+        done.set()
+        t.join(1.0)
+
+
 @contextmanager
 def motion_guard(session: Session, what: str) -> Iterator[None]:
     """Run a motion; Ctrl-C/SIGTERM or a monitor trip become an E-STOP and MotionAborted.
 
     Raises:
-        MotionAborted: with the reason of the trip.
+        MotionAborted: with the reason of the trip (the watchdog's, e.g. a lost heartbeat,
+            where it tripped before the call that failed gave up).
     """
     try:
-        with sigterm_as_interrupt():
+        with sigterm_as_interrupt(), _watching(session):
             yield
     except KeyboardInterrupt:
         session.safety.trip(f"operator interrupt during {what}")
@@ -123,6 +150,8 @@ def motion_guard(session: Session, what: str) -> Iterator[None]:
         session.safety.trip(str(err))
         session.estop_reaction()
         reason = session.safety.tripped.reason if session.safety.tripped else str(err)
+        if reason != str(err):
+            reason += f" (then: {err})"
         raise session.stop_message(f"{what} aborted: {reason}") from err
     if session.safety.tripped is not None:
         session.estop_reaction()
