@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 from dockctl.host.executor.config import load_machine_config  # noqa: E402
 from dockctl.host.executor.profiles import sample_trajectory  # noqa: E402
 from dockctl.host.planning import Pose, load_mechanism, load_scenario  # noqa: E402
-from dockctl.host.planning.pace import Margins  # noqa: E402
+from dockctl.host.planning.pace import DOCK_FREE_POINTS, Margins  # noqa: E402
 from dockctl.host.planning.plan import plan  # noqa: E402
 from dockctl.host.planning.problem import PlannerOptions  # noqa: E402
 
@@ -97,7 +97,7 @@ def setpoint_peaks(traj, limits: np.ndarray, period_s: float) -> dict[str, float
     return out
 
 
-def run_move(name: str, seeds: list[int], cfg, margins: Margins) -> dict:
+def run_move(name: str, seeds: list[int], cfg, margins: Margins, n_free: int) -> dict:
     start, goal, mech = move(name)
     limits = mech.limits_array()
     rows = []
@@ -105,7 +105,8 @@ def run_move(name: str, seeds: list[int], cfg, margins: Margins) -> dict:
         t0 = time.perf_counter()
         r = plan(start, goal, mech, population=cfg.planning.population,
                  iterations=cfg.planning.iterations, seed=seed,
-                 options=PlannerOptions(t_max_s=cfg.planning.t_max_s), select="margins",
+                 options=PlannerOptions(t_max_s=cfg.planning.t_max_s, n_free=n_free),
+                 select="margins",
                  margins=margins)
         wall = time.perf_counter() - t0
         peaks = setpoint_peaks(r.selected.trajectory, limits, cfg.stream.period_s)
@@ -180,6 +181,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="0,1,2,3,4,5,6,7,8,9")
     ap.add_argument("--moves", default=",".join(MOVES))
     ap.add_argument("--json-out")
+    ap.add_argument("--free-points", type=int, default=DOCK_FREE_POINTS,
+                    help=f"free control points (default {DOCK_FREE_POINTS}, the dock's; the "
+                    "paper's layout has 5)")
     ap.add_argument("--recordings", nargs="+", metavar="MCAP", help="only: the peak shares of "
                     "the limits in these dock recordings' /joints/setpoint")
     ap.add_argument("--mechanism", default=str(DEFAULT_MECH), help="their mechanism file")
@@ -192,12 +196,13 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load_machine_config(ROOT / "configs" / "machine.yaml")
     margins = Margins(**cfg.planning.margins) if hasattr(cfg.planning, "margins") else Margins()
     print(f"load before: {os.getloadavg()}; margins: {margins.describe()}; budget "
-          f"{cfg.planning.population} x {cfg.planning.iterations}, t_max {cfg.planning.t_max_s}")
+          f"{cfg.planning.population} x {cfg.planning.iterations}, t_max {cfg.planning.t_max_s}, "
+          f"{args.free_points} free control points")
     print(f"{'move':10} {'bound s':>8} {'by':>3} {'T min..max s':>15} {'ratio max':>9} "
           f"{'spread':>7} {'fastest':>8} {'|v|':>6} {'|a|':>6} {'|j|':>6} {'plan s':>6}")
     out = []
     for name in args.moves.split(","):
-        res = run_move(name, seeds, cfg, margins)
+        res = run_move(name, seeds, cfg, margins, args.free_points)
         out.append(res)
         print(f"{name:10} {res['bound_s']:8.3f} {res['bound_joint']:>3} "
               f"{res['T_min_s']:7.3f}..{res['T_max_s']:<7.3f} {res['ratio_max']:9.4f} "

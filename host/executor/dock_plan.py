@@ -18,7 +18,7 @@ from dockctl.host.executor.session import Session
 from dockctl.host.executor.start_check import START_STEP_DEG, START_STEP_MM
 from dockctl.host.planning import Pose
 from dockctl.host.planning.output import plan_document
-from dockctl.host.planning.pace import Margins, peak_fractions
+from dockctl.host.planning.pace import DOCK_FREE_POINTS, Margins, peak_fractions
 from dockctl.host.planning.problem import PlannerOptions
 from dockctl.host.recording import EventKind
 from dockctl.protocol.joints import JOINTS
@@ -76,7 +76,8 @@ def start_plan(session: Session, start: Pose, goal: Pose, settings: PlannerSetti
     say(f"planning {what}: {start} -> {goal} (t_max {settings.t_max_s:g} s)")
     return PlannerJob(start, goal, session.mech, settings.algorithm, settings.population,
                       settings.iterations, settings.seed,
-                      PlannerOptions(t_max_s=settings.t_max_s), progress=progress,
+                      PlannerOptions(t_max_s=settings.t_max_s, n_free=DOCK_FREE_POINTS),
+                      progress=progress,
                       select=select, margins=settings.margins)
 
 

@@ -70,10 +70,11 @@ def planner_settings(cfg: MachineConfig, algorithm: str, seed: int, population: 
 def check_time_bound(t_max_s: float) -> None:
     """A time bound no trajectory of the planner's layout fits in is bad input (exit 2),
     found here rather than after homing: every span lasts at least ``dt_min_s``."""
+    from dockctl.host.planning.pace import DOCK_FREE_POINTS
     from dockctl.host.planning.problem import PlannerOptions
     from dockctl.host.planning.trajectory import Layout
 
-    options = PlannerOptions(t_max_s=max(t_max_s, 1.0))
+    options = PlannerOptions(t_max_s=max(t_max_s, 1.0), n_free=DOCK_FREE_POINTS)
     spans = Layout(options.n_free).n_spans
     shortest = spans * options.dt_min_s
     if t_max_s <= shortest:

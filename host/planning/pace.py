@@ -22,6 +22,12 @@ from dockctl.host.planning.constraints import time_scale_factor
 if TYPE_CHECKING:  # the evaluator pulls in pymoo: only when planning
     from dockctl.host.planning.verified import LazyVerifier, VerifiedPoint
 
+DOCK_FREE_POINTS = 7
+"""Free control points of the dock's trajectories (8 knot spans; the paper's layout has 5, 6
+spans). Six spans of a quintic cannot follow a time-optimal profile closely: the fastest
+verified point is 1.02-1.06 x the time-optimal bound with them, 1.01-1.02 x with eight
+(docs/planner.md, "Dock pace"). ``dockctl plan`` keeps the paper's layout."""
+
 MARGINS_CHECKED = 4
 """Shapes verified on the 1 ms grid, the best by the optimiser's coarse-grid estimate first."""
 
