@@ -83,12 +83,21 @@ def margin_durations(T_s: np.ndarray, ratios: np.ndarray, margins: Margins) -> n
     return np.asarray(T_s, dtype=float) * k
 
 
-def margins_point(lazy: LazyVerifier, margins: Margins) -> tuple[int, VerifiedPoint]:
+def margins_point(lazy: LazyVerifier, margins: Margins, always: np.ndarray | None = None
+                  ) -> tuple[int, VerifiedPoint]:
     """The Pareto shape that is fastest when timed to ``margins``, timed so and verified.
 
+    Args:
+        lazy: the archive.
+        margins: the shares of the limits.
+        always: a decision vector checked as well, whether or not it is still in the archive
+            (the plan's refined seed: a swarm point that dominates it on the optimiser's coarse
+            grid can push it out of the archive and still be slower once verified).
+
     Returns:
-        ``(row, point)``: the row of the shape in the archive and the time-scaled, 1 ms-verified
-        trajectory (``point.time_scale``: its factor against that row, < 1 when it had slack).
+        ``(row, point)``: the row of the shape in the archive (-1: ``always``, no longer in the
+        archive) and the time-scaled, 1 ms-verified trajectory (``point.time_scale``: its
+        factor against that shape as given, < 1 when it had slack).
 
     Raises:
         PlanningError: no shape holds the strokes and t_max once timed to the margins.
@@ -98,13 +107,20 @@ def margins_point(lazy: LazyVerifier, margins: Margins) -> tuple[int, VerifiedPo
     ev = lazy.evaluator
     estimate = margin_durations(lazy.X[:, ev.layout.time_slice].sum(axis=1),
                                 ev.evaluate_full(lazy.X).ratios, margins)
+    rows = [int(i) for i in np.argsort(estimate, kind="stable")[:MARGINS_CHECKED]
+            if np.isfinite(estimate[i])]
+    shapes = [(i, lazy.X[i]) for i in rows]
+    if always is not None:
+        same = np.flatnonzero(np.all(lazy.X == always, axis=1))
+        if not len(same):
+            shapes.append((-1, always))
+        elif int(same[0]) not in rows:
+            shapes.append((int(same[0]), lazy.X[same[0]]))
     best: tuple[int, VerifiedPoint] | None = None
-    for i in np.argsort(estimate, kind="stable")[:MARGINS_CHECKED]:
-        if not np.isfinite(estimate[i]):
-            break
-        point = verify_point(ev, lazy.X[i], allow_faster=True, fractions=margins.fractions)
+    for i, x in shapes:
+        point = verify_point(ev, x, allow_faster=True, fractions=margins.fractions)
         if point is not None and (best is None or point.T_total_s < best[1].T_total_s):
-            best = (int(i), point)
+            best = (i, point)
     if best is None:
         raise PlanningError("no Pareto shape holds the strokes and t_max when timed to the "
                             f"margins ({margins.describe()})")

@@ -79,7 +79,8 @@ class PlanResult:
         margins: with ``select="margins"``, the margins the selected point was timed to (the
             selected point is then the last row: row ``margins_source_index``'s shape timed to
             the margins, ``host/planning/pace.py``); None otherwise.
-        margins_source_index: that source row (-1 without margins).
+        margins_source_index: that source row (-1 without margins, or when the shape is the
+            refined seed, which the margins rule always checks, no longer in the archive).
     """
 
     start_pose: Pose
@@ -203,7 +204,7 @@ def plan(
                                      archive_size, weights)
     evaluator = Evaluator(mechanism, start_pose, goal_pose, options)
     bound = _move_bound(evaluator)
-    seeds, seed_evals = _seeds(evaluator, bound, population, seed, seeding)
+    seeds, seed_evals, refined = _seeds(evaluator, bound, population, seed, seeding)
     result: OptimiseResult = run(TrajectoryProblem(evaluator), algo, iterations, seed, seeds,
                                  progress)
     if len(result.F) == 0:
@@ -218,7 +219,7 @@ def plan(
     X, F, source = result.X, result.F, -1
     if paced:
         margins = margins or Margins()
-        source, selected = margins_point(lazy, margins)
+        source, selected = margins_point(lazy, margins, always=refined)
         index = len(F)
         X, F = np.vstack([X, selected.x[None]]), np.vstack([F, [selected.objectives]])
         lazy.points[index] = selected
@@ -238,16 +239,17 @@ def plan(
 
 
 def _seeds(evaluator: Evaluator, bound, population: int, seed: int,
-           seeding: bool) -> tuple[np.ndarray, int]:
-    """The seeded part of the initial population and the evaluations it cost."""
+           seeding: bool) -> tuple[np.ndarray, int, np.ndarray | None]:
+    """The seeded part of the initial population, the evaluations it cost and the refined
+    seed (None without one)."""
     if not seeding:
-        return np.empty((0, evaluator.n_var)), 0
+        return np.empty((0, evaluator.n_var)), 0, None
     seed_rng = np.random.default_rng([seed, 1])
     X, n_evaluated = seed_population(evaluator, int(population * SEED_FRACTION), seed_rng, bound)
     refined, n_refine = refined_seed(evaluator, bound)
     if refined is None:
-        return X, n_evaluated + n_refine
-    return np.vstack([refined[None], X]), n_evaluated + n_refine
+        return X, n_evaluated + n_refine, None
+    return np.vstack([refined[None], X]), n_evaluated + n_refine, refined
 
 
 def _rule_and_algorithm(select: str, algorithm: str, population: int, iterations: int,

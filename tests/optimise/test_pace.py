@@ -83,6 +83,22 @@ def test_margins_point_ignores_how_the_rows_are_timed(demo) -> None:
     assert ratios[2] <= 0.9 and ratios[3] <= 0.8 and a[1].verification.ok
 
 
+def test_margins_point_checks_a_shape_the_archive_lost(demo) -> None:
+    _, _, ev = demo
+    bound = time_optimal_bound(ev.start_joints, ev.goal_joints, ev.limits)
+    P = profile_shapes(ev, bound, 6, np.random.default_rng(3))
+    F, _ = ev.evaluate(P)
+    row, best = margins_point(LazyVerifier(ev, P, F), Margins())
+    rest = np.delete(P, row, axis=0)
+    lost = LazyVerifier(ev, rest, np.delete(F, row, axis=0))
+    without = margins_point(lost, Margins())[1]
+    assert without.T_total_s > best.T_total_s  # the others are slower at the margins
+    source, again = margins_point(lost, Margins(), always=P[row])
+    assert source == -1 and again.T_total_s == pytest.approx(best.T_total_s, rel=1e-9)
+    kept = margins_point(LazyVerifier(ev, P, F), Margins(), always=P[row])
+    assert kept[0] == row and kept[1].T_total_s == pytest.approx(best.T_total_s, rel=1e-9)
+
+
 def test_default_dock_time_is_the_same_over_seeds(demo) -> None:
     sc, mech, _ = demo
     times = []
