@@ -16,7 +16,8 @@ finite differences of those setpoints (with the drives holding before and after,
 - the default dock time and its ratio to the bound, min/max over the seeds and the spread
   (max - min) / min,
 - the fastest verified Pareto point (full limits) as a ratio to the bound, worst over the seeds,
-- the peak fractions of the sampled setpoints (worst over the seeds) and the plan's wall time.
+- the peak fractions of the sampled setpoints (worst over the seeds) and the plan's wall and
+  CPU time (``time.process_time``, the benchmark's process: the load does not change it much).
 
 ``--recordings FILE.mcap ...`` instead reads real docks' recorded ``/joints/setpoint`` (each
 streamed segment: approach, dock) and prints the same peak shares.
@@ -102,17 +103,18 @@ def run_move(name: str, seeds: list[int], cfg, margins: Margins, n_free: int) ->
     limits = mech.limits_array()
     rows = []
     for seed in seeds:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = plan(start, goal, mech, population=cfg.planning.population,
                  iterations=cfg.planning.iterations, seed=seed,
                  options=PlannerOptions(t_max_s=cfg.planning.t_max_s, n_free=n_free),
                  select="margins",
                  margins=margins)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         peaks = setpoint_peaks(r.selected.trajectory, limits, cfg.stream.period_s)
         rows.append({"seed": seed, "T_s": r.selected.T_total_s, "ratio": r.ratio,
                      "fastest_ratio": r.min_time.T_total_s / r.bound.T_bound_s,
-                     "source_row": r.margins_source_index, "plan_wall_s": wall, **peaks})
+                     "source_row": r.margins_source_index, "plan_wall_s": wall, "plan_cpu_s": cpu,
+                     **peaks})
     T = [row["T_s"] for row in rows]
     r0 = plan_bound(start, goal, mech)
     return {"move": name, "bound_s": r0[0], "bound_joint": r0[1],
@@ -123,7 +125,8 @@ def run_move(name: str, seeds: list[int], cfg, margins: Margins, n_free: int) ->
             "peak_velocity": max(x["velocity"] for x in rows),
             "peak_accel": max(x["accel"] for x in rows),
             "peak_jerk": max(x["jerk"] for x in rows),
-            "plan_wall_s_max": max(x["plan_wall_s"] for x in rows), "runs": rows}
+            "plan_wall_s_max": max(x["plan_wall_s"] for x in rows),
+            "plan_cpu_s_max": max(x["plan_cpu_s"] for x in rows), "runs": rows}
 
 
 def plan_bound(start: Pose, goal: Pose, mech) -> tuple[float, str]:
@@ -199,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{cfg.planning.population} x {cfg.planning.iterations}, t_max {cfg.planning.t_max_s}, "
           f"{args.free_points} free control points")
     print(f"{'move':10} {'bound s':>8} {'by':>3} {'T min..max s':>15} {'ratio max':>9} "
-          f"{'spread':>7} {'fastest':>8} {'|v|':>6} {'|a|':>6} {'|j|':>6} {'plan s':>6}")
+          f"{'spread':>7} {'fastest':>8} {'|v|':>6} {'|a|':>6} {'|j|':>6} {'plan s':>6} {'cpu s':>6}")
     out = []
     for name in args.moves.split(","):
         res = run_move(name, seeds, cfg, margins, args.free_points)
@@ -207,7 +210,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:10} {res['bound_s']:8.3f} {res['bound_joint']:>3} "
               f"{res['T_min_s']:7.3f}..{res['T_max_s']:<7.3f} {res['ratio_max']:9.4f} "
               f"{res['spread']:7.2%} {res['fastest_ratio_max']:8.4f} {res['peak_velocity']:6.3f} "
-              f"{res['peak_accel']:6.3f} {res['peak_jerk']:6.3f} {res['plan_wall_s_max']:6.1f}",
+              f"{res['peak_accel']:6.3f} {res['peak_jerk']:6.3f} {res['plan_wall_s_max']:6.1f} "
+              f"{res['plan_cpu_s_max']:6.2f}",
               flush=True)
     print(f"load after: {os.getloadavg()}")
     if args.json_out:
