@@ -202,7 +202,7 @@ def plan(start_pose: Pose, goal_pose: Pose, mechanism: Mechanism, algorithm: str
                             f"of {population}; raise --iterations or --population")
     lazy = LazyVerifier(evaluator, result.X, result.F)
     names = ("fastest", "smoothest", "easiest") if verify_extremes else ("fastest",)
-    c = _choose(lazy, rule, names, weights, margins, result.X, result.F)
+    c = _choose(lazy, rule, names, weights, margins, result.X, result.F, refined)
     return PlanResult(
         start_pose=start_pose, goal_pose=goal_pose, mechanism=mechanism,
         algorithm=result.algorithm, seed=seed, population=population, iterations=iterations,
@@ -231,9 +231,11 @@ class _Choice:
 
 
 def _choose(lazy: LazyVerifier, rule: str | int, names: tuple[str, ...], weights: tuple[float, ...],
-            margins: Margins | None, X: np.ndarray, F: np.ndarray) -> _Choice:
+            margins: Margins | None, X: np.ndarray, F: np.ndarray,
+            refined: np.ndarray | None) -> _Choice:
     """Verify until the rule's choice and the named extremes are stable; for ``margins``,
-    time the fastest verified shape to the margins and append it as the archive's last row."""
+    time the fastest verified shape (the refined seed always among those checked) to the
+    margins and append it as the archive's last row."""
     paced = rule == "margins"
     (index, selected), extremes = _settle_all(lazy, "fastest" if paced else rule, names,
                                               weights)
