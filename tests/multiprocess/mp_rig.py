@@ -126,7 +126,8 @@ class Proc:
         self._err = open(self.err_path, "w")  # noqa: SIM115
         self.started_s = time.monotonic()
         self._drops0 = udp_rcvbuf_errors()
-        self.popen = subprocess.Popen(argv, cwd=ROOT, stdout=self._out, stderr=self._err,
+        # cwd: the test's own folder, so a command's default recordings/ lands there
+        self.popen = subprocess.Popen(argv, cwd=out_dir, stdout=self._out, stderr=self._err,
                                       stdin=subprocess.DEVNULL, start_new_session=True,
                                       preexec_fn=preexec_fn)
         self.ended_s: float | None = None
